@@ -12,9 +12,10 @@ SWEEPS := $(sort $(basename $(notdir $(wildcard sweeps/*.yaml))))
 SWEEP_TARGETS := $(addprefix sweep-,$(SWEEPS))
 # The budget of every run of the sweep: paper or quick (the grid's values win over both).
 BUDGET ?= paper
-# basic (one run after another), joblib (parallel on this machine), submitit_local, or slurm
-# (conf/hydra/launcher/slurm.yaml).
-LAUNCHER ?= basic
+# local (one run after another: Hydra's basic launcher), joblib (parallel on this machine),
+# submitit_local, or slurm (conf/hydra/launcher/slurm.yaml).
+LAUNCHER ?= local
+HYDRA_LAUNCHER = $(if $(filter local,$(LAUNCHER)),basic,$(LAUNCHER))
 # basic (Hydra's) or optuna_grid (Optuna's grid sampler, conf/hydra/sweeper/optuna_grid.yaml).
 SWEEPER ?= basic
 # Seeds 1..SEEDS for every setting.
@@ -38,13 +39,19 @@ LAUNCHER_ARGS_slurm = hydra.launcher.partition=$(PARTITION) hydra.launcher.timeo
 	hydra.launcher.cpus_per_task=$(CPUS) hydra.launcher.mem_gb=$(MEM_GB)
 LAUNCHER_ARGS_submitit_slurm = $(LAUNCHER_ARGS_slurm)
 
+# Figures 2-5, Tables 4-5 and the published-variant comparison, from runs (methods x seeds 1..SEEDS
+# at BUDGET, launched with LAUNCHER; finished runs are reused), written to results/<BUDGET>/
+# with the report page results/<BUDGET>/README.md:
+#   make fig2 BUDGET=quick LAUNCHER=joblib      make compare_published BUDGET=long
+EXPERIMENTS := fig2 fig3 fig4 fig5 table4 table5 compare_published
+
 # check-mapping: the case whose map F is checked (and derived).
 CASE ?= two_door
 # tables: where Tables 1–3 (rendered from conf/) are written.
 RESULTS ?= results
 
 .PHONY: help install run test test-slow lint format clean sweeps sweep-report $(SWEEP_TARGETS) \
-	check-mapping tables table1 table2 table3 bench
+	check-mapping tables table1 table2 table3 bench $(EXPERIMENTS) figures report
 
 help:
 	@echo "make run ARGS='case=two_door teacher=rm_sprl budget=quick'   one curriculum run"
@@ -56,6 +63,8 @@ help:
 	@echo "make sweep-report SWEEP=<name> BUDGET=paper   rank a sweep's settings"
 	@echo "make check-mapping CASE=two_door   check the case's F and derive the smallest one"
 	@echo "make tables      Tables 1-3 of the supplement, rendered from conf/ (RESULTS=results)"
+	@echo "make fig2 BUDGET=quick LAUNCHER=joblib   a figure/table from its runs: $(EXPERIMENTS)"
+	@echo "make figures     all of them;  make report   only re-aggregate what has finished"
 	@echo "make bench       the benchmark scripts of bench/ (name: value lines at the end of each)"
 
 install: $(VENV)/.installed
@@ -92,7 +101,7 @@ sweeps:
 
 $(SWEEP_TARGETS): sweep-%: install
 	$(BIN)/python -m rmsprl -m --config-dir sweeps --config-name $* budget=$(BUDGET) \
-		hydra/launcher=$(LAUNCHER) hydra/sweeper=$(SWEEPER) 'seed=range(1,$(shell expr $(SEEDS) + 1))' \
+		hydra/launcher=$(HYDRA_LAUNCHER) hydra/sweeper=$(SWEEPER) 'seed=range(1,$(shell expr $(SEEDS) + 1))' \
 		$(LAUNCHER_ARGS_$(LAUNCHER)) $(ARGS)
 
 sweep-report: install
@@ -106,6 +115,16 @@ tables: install
 
 table1 table2 table3: install
 	$(BIN)/python -m rmsprl.analysis.tables $@ --out $(RESULTS)
+
+$(EXPERIMENTS): install
+	$(BIN)/python -m rmsprl.analysis.figures $@ --budget $(BUDGET) --seeds $(SEEDS) -- \
+		hydra/launcher=$(HYDRA_LAUNCHER) $(LAUNCHER_ARGS_$(LAUNCHER)) $(ARGS)
+
+figures: $(EXPERIMENTS)
+
+report: install
+	$(BIN)/python -m rmsprl.analysis.figures $(EXPERIMENTS) --no-launch --budget $(BUDGET) \
+		--seeds $(SEEDS) -- $(ARGS)
 
 bench: install
 	cd bench && ../$(BIN)/python teacher_update.py

@@ -36,8 +36,10 @@ hydra:
     # command again resumes the run there, or finds it finished.
     dir: outputs/${hydra:runtime.choices.case}/${hydra:runtime.choices.teacher}/${hydra:runtime.choices.budget}/seed${seed}${rmsprl_suffix:${hydra.job.override_dirname}}
   sweep:
-    dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}
+    # A multirun's jobs go where the same single runs go, so figures and comparisons reuse
+    # finished runs and resume unfinished ones (the grid searches of sweeps/ have their own).
+    dir: outputs
+    subdir: ${hydra:runtime.choices.case}/${hydra:runtime.choices.teacher}/${hydra:runtime.choices.budget}/seed${seed}${rmsprl_suffix:${hydra.job.override_dirname}}
   job:
     name: rmsprl  # the run's log file is rmsprl.log
     chdir: false

@@ -43,6 +43,15 @@ budgets:
     n_step: 16384
     iterations: 250
     eval_every: 5
+  long:  # a few hours in the background on 2 cores for a handful of runs
+    n_step: 4096
+    iterations: 60
+    eval_every: 5
+    k_offset: 10
+    k_alpha: 5
+    max_episode_steps: 500
+    ent_coef: auto
+    learning_starts: 1000
   quick:  # a smoke run of a few minutes: it checks the pipeline, it does not learn the task
     n_step: 2048
     iterations: 6

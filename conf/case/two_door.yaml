@@ -45,6 +45,15 @@ budgets:
     n_step: 16384
     iterations: 350
     eval_every: 5
+  long:  # a few hours in the background on 2 cores (issue 10's comparison: 4 methods x 3 seeds)
+    n_step: 4096
+    iterations: 120
+    eval_every: 5
+    k_offset: 15
+    k_alpha: 5
+    max_episode_steps: 400
+    ent_coef: auto_0.1
+    learning_starts: 500
   quick:  # a demo of about five minutes in which the curriculum visibly moves
     n_step: 2048
     iterations: 60

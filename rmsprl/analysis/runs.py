@@ -1,0 +1,177 @@
+"""Finished runs read back: where a run lives, whether it finished, and statistics across seeds.
+
+A single run (``python -m rmsprl …``) and a multirun (``python -m rmsprl -m …``) write to the
+same place, ``outputs/<case>/<teacher>/<budget>/seed<seed>[/<other overrides>]`` (``hydra.run``
+and ``hydra.sweep`` in ``conf/config.yaml``), so figures and tables find runs by what they are,
+whichever command made them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from omegaconf import OmegaConf
+from scipy import stats
+
+from rmsprl.analysis.sweep_report import FAILURE_FILE
+
+CONF = Path(__file__).resolve().parents[2] / "conf"
+FINISHED, INCOMPLETE, FAILED, MISSING = "finished", "incomplete", "failed", "missing"
+
+
+def excluded_override_keys() -> frozenset[str]:
+    """The overrides that are not part of a run directory's suffix (they are in its path)."""
+    cfg = OmegaConf.load(CONF / "config.yaml")
+    return frozenset(cfg.hydra.job.config.override_dirname.exclude_keys)
+
+
+def override_suffix(overrides: Iterable[str]) -> str:
+    """The run directory's last part for these overrides, as Hydra's ``override_dirname``.
+
+    Hydra sorts the overrides' text and joins it with commas, leaving out the excluded keys.
+    """
+    excluded = excluded_override_keys()
+    kept = sorted(o for o in overrides if o.split("=", 1)[0].lstrip("+~") not in excluded)
+    return ",".join(kept)
+
+
+def run_directory(
+    root: Path, case: str, teacher: str, budget: str, seed: int, overrides: Sequence[str] = ()
+) -> Path:
+    """Where ``python -m rmsprl case=<case> teacher=<teacher> budget=<budget> seed=<seed>`` runs."""
+    path = root / case / teacher / budget / f"seed{seed}"
+    suffix = override_suffix(overrides)
+    return path / suffix if suffix else path
+
+
+@dataclass
+class Run:
+    """One run directory: what it is, whether it finished, and its metrics rows."""
+
+    case: str
+    teacher: str
+    seed: int
+    path: Path
+    status: str
+    metrics: pd.DataFrame  # metrics.csv (empty when missing)
+    detail: str = ""  # why it failed, or how far it got
+
+    @property
+    def finished(self) -> bool:
+        return self.status == FINISHED
+
+
+def read_run(path: Path, case: str, teacher: str, seed: int) -> Run:
+    """The run in ``path``: finished when ``policy.zip`` exists and every iteration has a row."""
+    metrics_path = path / "metrics.csv"
+    metrics = pd.read_csv(metrics_path) if metrics_path.exists() else pd.DataFrame()
+    if (path / FAILURE_FILE).exists():
+        error = json.loads((path / FAILURE_FILE).read_text()).get("error", "")
+        return Run(case, teacher, seed, path, FAILED, metrics, error)
+    if metrics.empty:
+        return Run(case, teacher, seed, path, MISSING, metrics)
+    iterations = None
+    if (path / "run_config.yaml").exists():
+        iterations = OmegaConf.load(path / "run_config.yaml").runner.iterations
+    done = (path / "policy.zip").exists() and len(metrics) == iterations
+    detail = f"{len(metrics)} of {iterations} iterations"
+    return Run(case, teacher, seed, path, FINISHED if done else INCOMPLETE, metrics, detail)
+
+
+def find_runs(
+    root: Path,
+    case: str,
+    teachers: Sequence[str],
+    budget: str,
+    seeds: Sequence[int],
+    overrides: Sequence[str] = (),
+) -> list[Run]:
+    """Every (teacher, seed) run of ``case``, finished or not, in ``teachers`` order."""
+    return [
+        read_run(run_directory(root, case, t, budget, s, overrides), case, t, s)
+        for t in teachers
+        for s in seeds
+    ]
+
+
+def seed_quantiles(runs: Sequence[Run], metric: str, x: str) -> pd.DataFrame:
+    """Per teacher and ``x``: the median and interquartile range of ``metric`` across seeds.
+
+    Only finished runs count; rows where ``metric`` was not measured (no evaluation in that
+    iteration) are left out. Columns: teacher, x, median, q25, q75, n (seeds at that x).
+    """
+    frames = [
+        r.metrics[[x, metric]].assign(teacher=r.teacher, seed=r.seed)
+        for r in runs
+        if r.finished and metric in r.metrics
+    ]
+    if not frames:
+        return pd.DataFrame(columns=["teacher", x, "median", "q25", "q75", "n"])
+    rows = pd.concat(frames).dropna(subset=[metric])
+    grouped = rows.groupby(["teacher", x], sort=False)[metric]
+    out = pd.DataFrame(
+        {
+            "median": grouped.median(),
+            "q25": grouped.quantile(0.25),
+            "q75": grouped.quantile(0.75),
+            "n": grouped.count(),
+        }
+    ).reset_index()
+    return out.sort_values(["teacher", x], kind="stable").reset_index(drop=True)
+
+
+def final_values(runs: Sequence[Run], metric: str) -> dict[str, list[float]]:
+    """Per teacher, each finished run's last measured ``metric`` (seed order)."""
+    finals: dict[str, list[float]] = {}
+    for r in runs:
+        if r.finished and metric in r.metrics:
+            measured = r.metrics[metric].dropna()
+            if not measured.empty:
+                finals.setdefault(r.teacher, []).append(float(measured.iloc[-1]))
+    return finals
+
+
+@dataclass(frozen=True)
+class WelchResult:
+    """Welch's t-test of one method's final values against the reference method's."""
+
+    teacher: str
+    n: int
+    mean: float
+    std: float
+    t: float  # NaN when the test is undefined (fewer than 2 seeds, or both constant)
+    p: float
+    note: str = ""
+
+
+def welch_tests(finals: dict[str, list[float]], reference: str) -> list[WelchResult]:
+    """Welch's t-test (unequal variances) of ``reference`` against every other method.
+
+    The reference's own row carries its mean and std, with t and p NaN.
+    """
+    ref = np.asarray(finals.get(reference, []), dtype=float)
+    results = []
+    for teacher, values in finals.items():
+        v = np.asarray(values, dtype=float)
+        std = float(v.std(ddof=1)) if len(v) > 1 else math.nan
+        t = p = math.nan
+        note = "reference" if teacher == reference else ""
+        if teacher != reference:
+            if len(v) < 2 or len(ref) < 2:
+                note = "fewer than 2 seeds"
+            elif np.ptp(v) == 0 and np.ptp(ref) == 0:
+                note = "equal" if v[0] == ref[0] else "both constant, different values"
+            else:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    test = stats.ttest_ind(ref, v, equal_var=False)
+                t, p = float(test.statistic), float(test.pvalue)
+        results.append(WelchResult(teacher, len(v), float(v.mean()), std, t, p, note))
+    return results

@@ -1,0 +1,174 @@
+"""Figures and tables from runs: finding runs, statistics across seeds, products, the report."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import TINY
+from omegaconf import OmegaConf
+from scipy import stats
+
+from rmsprl.analysis import figures
+from rmsprl.analysis.figures import EXPERIMENTS, Experiment, main, make_products
+from rmsprl.analysis.runs import (
+    FINISHED,
+    INCOMPLETE,
+    find_runs,
+    run_directory,
+    seed_quantiles,
+    welch_tests,
+)
+
+
+def write_run(
+    root: Path,
+    case: str,
+    teacher: str,
+    seed: int,
+    rows: list[dict],
+    iterations: int | None = None,
+    budget: str = "quick",
+) -> Path:
+    """A run directory as the runner leaves it: metrics.csv, run_config.yaml, policy.zip."""
+    path = run_directory(root, case, teacher, budget, seed)
+    path.mkdir(parents=True)
+    pd.DataFrame(rows).to_csv(path / "metrics.csv", index=False)
+    iterations = len(rows) if iterations is None else iterations
+    OmegaConf.save({"runner": {"iterations": iterations}}, path / "run_config.yaml")
+    (path / "policy.zip").write_bytes(b"")
+    return path
+
+
+def curve_rows(successes: list[float | None], returns: list[float | None], dim: int = 2):
+    return [
+        {
+            "iteration": k + 1,
+            "env_steps": 100 * (k + 1),
+            "eval_success": s,
+            "eval_return": r,
+            **{f"teacher_mean_{i}": 0.1 * k + i for i in range(dim)},
+            **{f"teacher_std_{i}": 0.5 for i in range(dim)},
+        }
+        for k, (s, r) in enumerate(zip(successes, returns, strict=True))
+    ]
+
+
+def test_quantiles_finals_and_welch_use_finished_runs_only(tmp_path):
+    values = {1: [0.0, 0.2, 0.4], 2: [0.0, 0.4, 0.8], 3: [0.0, 0.6, 0.5]}
+    for seed, s in values.items():
+        write_run(tmp_path, "two_door", "rm_sprl", seed, curve_rows([None, s[1], s[2]], s))
+    write_run(tmp_path, "two_door", "spdl", 1, curve_rows([0.1], [0.1]), iterations=3)
+    for seed, s in {1: 0.1, 2: 0.3, 3: 0.2}.items():
+        write_run(tmp_path, "two_door", "default", seed, curve_rows([0.0, s, s], [0, 0, 0]))
+    runs = find_runs(tmp_path, "two_door", ["rm_sprl", "spdl", "default"], "quick", [1, 2, 3])
+    status = {(r.teacher, r.seed): r.status for r in runs}
+    assert status[("rm_sprl", 1)] == FINISHED
+    assert status[("spdl", 1)] == INCOMPLETE  # 1 of 3 iterations
+    assert status[("spdl", 2)] == "missing"
+
+    q = seed_quantiles(runs, "eval_success", "iteration")
+    rm = q[q.teacher == "rm_sprl"].set_index("iteration")
+    assert list(rm.index) == [2, 3]  # iteration 1 had no evaluation
+    finals = np.array([0.4, 0.8, 0.5])
+    assert rm.loc[3, "median"] == pytest.approx(np.median(finals))
+    assert rm.loc[3, "q25"] == pytest.approx(np.quantile(finals, 0.25))
+    assert rm.loc[3, "q75"] == pytest.approx(np.quantile(finals, 0.75))
+    assert rm.loc[3, "n"] == 3
+    assert "spdl" not in set(q.teacher)
+
+    results = {
+        r.teacher: r
+        for r in welch_tests({"rm_sprl": list(finals), "d": [0.1, 0.3, 0.2]}, "rm_sprl")
+    }
+    expected = stats.ttest_ind(finals, [0.1, 0.3, 0.2], equal_var=False)
+    assert results["d"].t == pytest.approx(expected.statistic)
+    assert results["d"].p == pytest.approx(expected.pvalue)
+    assert results["rm_sprl"].note == "reference"
+    same = welch_tests({"rm_sprl": [0.0, 0.0], "x": [0.0, 0.0], "y": [1.0]}, "rm_sprl")
+    assert [r.note for r in same] == ["reference", "equal", "fewer than 2 seeds"]
+
+
+def test_tables_4_and_5_list_every_seed(tmp_path):
+    out = tmp_path / "results"
+    for seed in (1, 2):
+        for teacher in ("rm_sprl", "intermediate_sprl"):
+            rows = curve_rows([None, 0.5 * seed], [None, 100.0 + seed], dim=3)
+            write_run(tmp_path, "halfcheetah", teacher, seed, rows)
+    make_products("table4", "quick", [1, 2], tmp_path, out)
+    make_products("table5", "quick", [1, 2], tmp_path, out)
+    table4 = pd.read_csv(out / "table4.csv")
+    assert table4.columns.tolist() == ["Algorithm", "Seed 1", "Seed 2"]
+    assert table4.iloc[0].tolist() == ["RM-guided SPRL", "101.00 50%", "102.00 100%"]
+    table5 = pd.read_csv(out / "table5.csv")
+    assert table5.iloc[1].tolist() == ["Intermediate SPRL", "0.10 1.10 2.10", "0.10 1.10 2.10"]
+    text = (out / "table5.md").read_text()
+    assert "(4, 7, 10)" in text and "4 of 4 runs finished" in text
+
+
+def test_figure5_has_one_panel_per_case_and_a_missing_run_is_listed(tmp_path):
+    for case, dim in (("swimmer", 2), ("halfcheetah", 3)):
+        for teacher in ("spdl", "intermediate_sprl", "rm_sprl"):
+            write_run(tmp_path, case, teacher, 1, curve_rows([None, 0.0], [None, 1.0], dim=dim))
+    section = make_products("fig5", "quick", [1, 2], tmp_path, tmp_path / "out")
+    assert (tmp_path / "out" / "fig5a.png").stat().st_size > 10_000
+    assert (tmp_path / "out" / "fig5b.png").stat().st_size > 10_000
+    assert "6 of 12 runs finished" in section
+    assert f"`{run_directory(tmp_path, 'swimmer', 'rm_sprl', 'quick', 2)}`: missing" in section
+
+
+def test_make_target_launches_its_runs_then_reuses_them(tmp_path, monkeypatch):
+    """The whole path of `make <figure>`: a multirun per case, products, the report."""
+    small = Experiment(
+        "A small comparison, two-door",
+        ("two_door",),
+        ("rm_sprl", "default"),
+        (figures.curves, figures.curricula, figures.welch),
+        x="env_steps",
+    )
+    monkeypatch.setitem(EXPERIMENTS, "small", small)
+    runs, out = tmp_path / "outputs", tmp_path / "results"
+    argv = ["small", "--budget", "quick", "--seeds", "2", "--runs", str(runs), "--out", str(out)]
+    assert main([*argv, "--", *TINY]) == 0
+    found = find_runs(runs, "two_door", small.teachers, "quick", [1, 2], TINY)
+    assert [r.status for r in found] == [FINISHED] * 4
+    for name in ("small.png", "small_curricula.png", "small_welch.csv", "small.md", "README.md"):
+        assert (out / name).stat().st_size > 0
+    report = (out / "README.md").read_text()
+    assert "budget `quick`" in report and "seeds 1, 2" in report and "commit" in report
+    assert "![A small comparison, two-door](small.png)" in report
+    welch = pd.read_csv(out / "small_welch.csv")
+    assert set(welch.method) == {"RM-guided SPRL", "Default"}
+    assert set(welch.metric) == {"eval_success", "eval_return"}
+
+    stamps = {r.path: (r.path / "metrics.csv").stat().st_mtime_ns for r in found}
+    assert main([*argv, "--", *TINY]) == 0
+    assert {p: (p / "metrics.csv").stat().st_mtime_ns for p in stamps} == stamps
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["fig9"], "experiments: unknown fig9; allowed: fig2, fig3"),
+        (["fig2", "--budget", "huge"], "--budget: 'huge' is not one of long, paper, quick"),
+        (["fig2", "--seeds", "0"], "--seeds: 0 is not a positive number of seeds"),
+    ],
+)
+def test_bad_arguments_get_one_line(argv, message, capsys, tmp_path):
+    with pytest.raises(SystemExit) as exit_info:
+        main([*argv, "--runs", str(tmp_path)])
+    assert exit_info.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("case", ["two_door", "swimmer", "halfcheetah"])
+def test_long_budget_takes_the_cases_numbers(case, compose_config):
+    cfg = compose_config(f"case={case}", "budget=long")
+    long = cfg.case.budgets.long
+    assert (cfg.runner.n_step, cfg.runner.iterations) == (long.n_step, long.iterations)
+    assert cfg.teacher.k_offset == long.k_offset and cfg.teacher.k_alpha == long.k_alpha
+    assert cfg.env.max_episode_steps == long.max_episode_steps
+    assert cfg.learner.learning_starts == long.learning_starts
