@@ -125,7 +125,7 @@ def test_make_target_launches_its_runs_then_reuses_them(tmp_path, monkeypatch):
         "A small comparison, two-door",
         ("two_door",),
         ("rm_sprl", "default"),
-        (figures.curves, figures.curricula, figures.welch),
+        (figures.curves, figures.curricula, figures.curriculum_summary, figures.welch),
         x="env_steps",
     )
     monkeypatch.setitem(EXPERIMENTS, "small", small)
@@ -139,6 +139,10 @@ def test_make_target_launches_its_runs_then_reuses_them(tmp_path, monkeypatch):
     report = (out / "README.md").read_text()
     assert "budget `quick`" in report and "seeds 1, 2" in report and "commit" in report
     assert "![A small comparison, two-door](small.png)" in report
+    summary = pd.read_csv(out / "small_curricula.csv").set_index("method")
+    assert summary.loc["Default", "reached KL ≤ 0.01 (seeds)"] == 2  # it samples the target
+    assert summary.loc["Default", "at iteration (median)"] == 1
+    assert summary.loc["Default", "final mean (median)"] == "(2.00, 2.00)"
     welch = pd.read_csv(out / "small_welch.csv")
     assert set(welch.method) == {"RM-guided SPRL", "Default"}
     assert set(welch.metric) == {"eval_success", "eval_return"}

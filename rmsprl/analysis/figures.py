@@ -205,6 +205,50 @@ def welch(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> 
     return f"#### {title}\n\n{_markdown(table)}"
 
 
+# A curriculum has "reached" the target once KL(ρ‖φ) falls below this (nats).
+REACHED_KL = 0.01
+
+
+def curriculum_summary(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
+    """Per method: when the curricula reached the target, and where they ended (seed medians)."""
+    (case,) = exp.cases
+    rows = []
+    for teacher in exp.teachers:
+        done = [r for r in runs[case] if r.teacher == teacher and r.finished]
+        if not done:
+            continue
+        reached = []
+        for r in done:
+            hit = r.metrics[r.metrics.kl_to_target <= REACHED_KL]
+            reached.append(float(hit.iteration.iloc[0]) if not hit.empty else math.nan)
+        last = pd.DataFrame([r.metrics.iloc[-1] for r in done])
+        means = [c for c in last.columns if c.startswith("teacher_mean_")]
+        stds = [c for c in last.columns if c.startswith("teacher_std_")]
+        rows.append(
+            {
+                "method": _label(teacher),
+                "seeds": len(done),
+                f"reached KL ≤ {REACHED_KL:g} (seeds)": int(np.isfinite(reached).sum()),
+                "at iteration (median)": float(np.nanmedian(reached))
+                if np.isfinite(reached).any()
+                else math.nan,
+                "final KL to target (median)": float(last.kl_to_target.median()),
+                "final mean (median)": "("
+                + ", ".join(f"{last[c].median():.2f}" for c in means)
+                + ")",
+                "final std (median)": "("
+                + ", ".join(f"{last[c].median():.2f}" for c in stds)
+                + ")",
+                "failed updates (all seeds)": int(last.failed_updates.fillna(0).sum())
+                if "failed_updates" in last
+                else 0,
+            }
+        )
+    table = pd.DataFrame(rows)
+    table.to_csv(out / f"{name}_curricula.csv", index=False)
+    return f"#### The curricula\n\n{_markdown(table)}"
+
+
 def final_table(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
     """Table 4: per seed, the final policy's discounted return and success rate."""
     (case,) = exp.cases
@@ -282,7 +326,7 @@ EXPERIMENTS = {
         "RM-guided SPRL against its published variant, two-door",
         ("two_door",),
         ("rm_sprl", "rm_sprl_published", "intermediate_sprl", "default_star"),
-        (curves, curricula, welch),
+        (curves, curricula, curriculum_summary, welch),
         ("eval_success", "eval_return"),
         x="env_steps",
     ),
