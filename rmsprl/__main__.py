@@ -25,6 +25,7 @@ from rmsprl import schema
 from rmsprl.checkpoint import CheckpointError
 from rmsprl.episodes import CurriculumWrapper
 from rmsprl.errors import ConfigError, RunError, config_section
+from rmsprl.provenance import git_commit
 from rmsprl.runner import CurriculumRunner
 
 log = logging.getLogger("rmsprl")
@@ -106,6 +107,8 @@ def check_same_run(cfg: DictConfig, output_dir: Path) -> None:
         tmp = saved_path.with_name(".run_config.yaml.tmp")
         tmp.write_text(OmegaConf.to_yaml(container))
         os.replace(tmp, saved_path)
+        # The code that started the run, for the reports made from it (rmsprl.analysis).
+        (output_dir / PROVENANCE_FILE).write_text(json.dumps({"commit": git_commit()}) + "\n")
         return
     current = _comparable(container)
     saved = _comparable(OmegaConf.to_container(OmegaConf.load(saved_path)))
@@ -136,6 +139,8 @@ class RunFailed(Exception):
         return str(self.args[1])
 
 
+# Written in the run directory at its first start: the commit of the code that started it.
+PROVENANCE_FILE = "provenance.json"
 # Written in the run directory when a run fails, removed when it starts again; the sweep report
 # (rmsprl.analysis.sweep_report) lists such a job as failed, with this file's error.
 FAILURE_FILE = "failure.json"

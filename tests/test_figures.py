@@ -134,10 +134,12 @@ def test_make_target_launches_its_runs_then_reuses_them(tmp_path, monkeypatch):
     assert main([*argv, "--", *TINY]) == 0
     found = find_runs(runs, "two_door", small.teachers, "quick", [1, 2], TINY)
     assert [r.status for r in found] == [FINISHED] * 4
+    assert all(r.commit for r in found)  # each run's provenance.json
     for name in ("small.png", "small_curricula.png", "small_welch.csv", "small.md", "README.md"):
         assert (out / name).stat().st_size > 0
     report = (out / "README.md").read_text()
-    assert "budget `quick`" in report and "seeds 1, 2" in report and "commit" in report
+    assert "budget `quick`" in report and "seeds 1, 2" in report
+    assert f"started at commit `{found[0].commit}`" in report
     assert "![A small comparison, two-door](small.png)" in report
     summary = pd.read_csv(out / "small_curricula.csv").set_index("method")
     assert summary.loc["Default", "reached KL ≤ 0.01 (seeds)"] == 2  # it samples the target

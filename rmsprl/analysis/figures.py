@@ -19,6 +19,7 @@ stopped. ``--no-launch`` only aggregates what is there.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime as dt
 import logging
 import math
@@ -41,6 +42,7 @@ from rmsprl.analysis.runs import (
     seed_quantiles,
     welch_tests,
 )
+from rmsprl.provenance import git_commit
 
 log = logging.getLogger(__name__)
 
@@ -178,7 +180,7 @@ def _with_variance(run: Run, dim: int) -> Run:
     if f"teacher_std_{dim - 1}" not in run.metrics:
         return run
     extra = {f"teacher_var_{i}": run.metrics[f"teacher_std_{i}"] ** 2 for i in range(dim)}
-    return Run(run.case, run.teacher, run.seed, run.path, run.status, run.metrics.assign(**extra))
+    return dataclasses.replace(run, metrics=run.metrics.assign(**extra))
 
 
 def welch(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
@@ -379,15 +381,12 @@ def launch(
 # ----------------------------------------------------------------------------- report
 
 
-def _commit() -> str:
-    try:
-        head = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(["git", "diff", "--quiet", "HEAD"], check=False).returncode
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown (not a git checkout)"
-    return f"{head} (with uncommitted changes)" if dirty else head
+def _run_commits(runs: Sequence[Run]) -> str:
+    """The commits the runs were started at (from their provenance.json)."""
+    commits = sorted({r.commit for r in runs if r.commit})
+    unrecorded = sum(r.commit is None for r in runs)
+    text = ", ".join(f"`{c}`" for c in commits) or "none recorded"
+    return text + (f" ({unrecorded} without a record)" if commits and unrecorded else "")
 
 
 def make_products(
@@ -410,8 +409,10 @@ def make_products(
     lines = [
         f"## {exp.title}\n",
         f"Budget `{budget}`, seeds {', '.join(map(str, seeds))}; "
-        f"{len(finished)} of {len(every)} runs finished; made {dt.date.today()} at commit "
-        f"{_commit()}" + (f"; overrides `{' '.join(overrides)}`" if overrides else "") + ".\n",
+        f"{len(finished)} of {len(every)} runs finished, started at commit "
+        f"{_run_commits(finished)}; made {dt.date.today()} at commit `{git_commit()}`"
+        + (f"; overrides `{' '.join(overrides)}`" if overrides else "")
+        + ".\n",
         f"Reproduce: `make {name} BUDGET={budget} SEEDS={len(seeds)}`.\n",
     ]
     if finished:

@@ -22,6 +22,8 @@ from scipy import stats
 
 from rmsprl.analysis.sweep_report import FAILURE_FILE
 
+PROVENANCE_FILE = "provenance.json"  # rmsprl.__main__.PROVENANCE_FILE
+
 CONF = Path(__file__).resolve().parents[2] / "conf"
 FINISHED, INCOMPLETE, FAILED, MISSING = "finished", "incomplete", "failed", "missing"
 
@@ -62,6 +64,7 @@ class Run:
     status: str
     metrics: pd.DataFrame  # metrics.csv (empty when missing)
     detail: str = ""  # why it failed, or how far it got
+    commit: str | None = None  # of the code that started it (its provenance.json), if recorded
 
     @property
     def finished(self) -> bool:
@@ -72,17 +75,21 @@ def read_run(path: Path, case: str, teacher: str, seed: int) -> Run:
     """The run in ``path``: finished when ``policy.zip`` exists and every iteration has a row."""
     metrics_path = path / "metrics.csv"
     metrics = pd.read_csv(metrics_path) if metrics_path.exists() else pd.DataFrame()
+    commit = None
+    if (path / PROVENANCE_FILE).exists():
+        commit = json.loads((path / PROVENANCE_FILE).read_text()).get("commit")
     if (path / FAILURE_FILE).exists():
         error = json.loads((path / FAILURE_FILE).read_text()).get("error", "")
-        return Run(case, teacher, seed, path, FAILED, metrics, error)
+        return Run(case, teacher, seed, path, FAILED, metrics, error, commit)
     if metrics.empty:
-        return Run(case, teacher, seed, path, MISSING, metrics)
+        return Run(case, teacher, seed, path, MISSING, metrics, commit=commit)
     iterations = None
     if (path / "run_config.yaml").exists():
         iterations = OmegaConf.load(path / "run_config.yaml").runner.iterations
     done = (path / "policy.zip").exists() and len(metrics) == iterations
     detail = f"{len(metrics)} of {iterations} iterations"
-    return Run(case, teacher, seed, path, FINISHED if done else INCOMPLETE, metrics, detail)
+    status = FINISHED if done else INCOMPLETE
+    return Run(case, teacher, seed, path, status, metrics, detail, commit)
 
 
 def find_runs(
