@@ -385,8 +385,10 @@ def _run_commits(runs: Sequence[Run]) -> str:
     """The commits the runs were started at (from their provenance.json)."""
     commits = sorted({r.commit for r in runs if r.commit})
     unrecorded = sum(r.commit is None for r in runs)
-    text = ", ".join(f"`{c}`" for c in commits) or "none recorded"
-    return text + (f" ({unrecorded} without a record)" if commits and unrecorded else "")
+    if not commits:
+        return "Their commit is not recorded"
+    text = "Runs started at commit " + ", ".join(f"`{c}`" for c in commits)
+    return text + (f" ({unrecorded} without a record)" if unrecorded else "")
 
 
 def make_products(
@@ -409,8 +411,8 @@ def make_products(
     lines = [
         f"## {exp.title}\n",
         f"Budget `{budget}`, seeds {', '.join(map(str, seeds))}; "
-        f"{len(finished)} of {len(every)} runs finished, started at commit "
-        f"{_run_commits(finished)}; made {dt.date.today()} at commit `{git_commit()}`"
+        f"{len(finished)} of {len(every)} runs finished. {_run_commits(finished)}; this "
+        f"section made {dt.date.today()} at commit `{git_commit()}`"
         + (f"; overrides `{' '.join(overrides)}`" if overrides else "")
         + ".\n",
         f"Reproduce: `make {name} BUDGET={budget} SEEDS={len(seeds)}`.\n",
