@@ -4,6 +4,13 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 ARGS ?=
 PYTEST_ARGS ?=
+# The extras of pyproject.toml to install: dev (tests, lint); dev,sbx adds the JAX learner
+# (learner=sbx_sac) and its tests, as CI does. One sentinel per set, so a new set installs.
+EXTRAS ?= dev
+comma := ,
+INSTALLED := $(VENV)/.installed-$(subst $(comma),-,$(EXTRAS))
+# bench: --quick runs every script on tiny budgets (a smoke run, not a measurement).
+BENCH_ARGS ?=
 
 # Grid searches (sweeps/, supplement B.1): one target per sweep file, for example
 #   make sweep-two_door_rm_sprl BUDGET=paper LAUNCHER=joblib SEEDS=3
@@ -65,26 +72,32 @@ help:
 	@echo "make tables      Tables 1-3 of the supplement, rendered from conf/ (RESULTS=results)"
 	@echo "make fig2 BUDGET=quick LAUNCHER=joblib   a figure/table from its runs: $(EXPERIMENTS)"
 	@echo "make figures     all of them;  make report   only re-aggregate what has finished"
-	@echo "make bench       the benchmark scripts of bench/ (name: value lines at the end of each)"
+	@echo "make bench       every benchmark of bench/, all figures as name: value lines at the end"
+	@echo "                 (BENCH_ARGS=--quick: a smoke run of the scripts in under a minute)"
 
-install: $(VENV)/.installed
+install: $(INSTALLED)
 
 # torch first and pinned: 2.13.0 is the CPU build on this kind of machine; an unpinned torch
 # pulls a multi-GB CUDA build.
-$(VENV)/.installed: pyproject.toml
+$(INSTALLED): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet torch==2.13.0
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install --quiet -e '.[$(EXTRAS)]'
 	touch $@
 
 run: install
 	$(BIN)/python -m rmsprl $(ARGS)
 
-test: install
+# The tests cover learner=sbx_sac too, so they install the sbx extra.
+TEST_EXTRAS := $(if $(findstring sbx,$(EXTRAS)),$(EXTRAS),$(EXTRAS),sbx)
+
+test:
+	@$(MAKE) --no-print-directory install EXTRAS=$(TEST_EXTRAS)
 	$(BIN)/python -m pytest -m "not slow" $(PYTEST_ARGS)
 
-test-slow: install
+test-slow:
+	@$(MAKE) --no-print-directory install EXTRAS=$(TEST_EXTRAS)
 	$(BIN)/python -m pytest -m slow $(PYTEST_ARGS)
 
 lint: install
@@ -126,10 +139,10 @@ report: install
 	$(BIN)/python -m rmsprl.analysis.figures $(EXPERIMENTS) --no-launch --budget $(BUDGET) \
 		--seeds $(SEEDS) -- $(ARGS)
 
-bench: install
-	cd bench && ../$(BIN)/python teacher_update.py
-	cd bench && ../$(BIN)/python runner_overhead.py
-	cd bench && ../$(BIN)/python sac_steps.py
+# Every script of bench/ (with the sbx extra, for learner_speedup_*); all figures at the end.
+bench:
+	@$(MAKE) --no-print-directory install EXTRAS=$(TEST_EXTRAS)
+	cd bench && ../$(BIN)/python run_all.py $(BENCH_ARGS)
 
 clean:
 	rm -rf outputs multirun .pytest_cache .ruff_cache

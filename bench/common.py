@@ -1,14 +1,28 @@
-"""Shared helpers for the benchmark scripts: compose the app's config, summarise timings."""
+"""Shared helpers for the benchmark scripts: compose the app's config, hold and print figures.
+
+Every script's ``measure(args)`` returns :class:`Figure` objects; its ``main`` prints them as
+``name: value`` lines, and ``bench/run_all.py`` (``make bench``) gathers every script's lines
+at the end. A figure measured repeatedly prints its median with min/median/max; a ratio of two
+things measured side by side is the median of the per-pair ratios (A and B alternate, so
+machine noise hits both members of a pair alike).
+"""
 
 from __future__ import annotations
 
+import argparse
+import re
 import statistics
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
+# What a summary line looks like: ``name: value`` then, optionally, a unit and the spread.
+LINE = re.compile(r"^(?P<name>[a-z0-9_]+): (?P<value>[-+0-9.eE]+|nan)(?: .*)?$")
 
 
 def load_config(*overrides: str) -> DictConfig:
@@ -16,8 +30,61 @@ def load_config(*overrides: str) -> DictConfig:
         return compose("config", overrides=list(overrides))
 
 
-def summary(values: list[float]) -> str:
+def summary(values: Sequence[float]) -> str:
     return (
         f"min {min(values):.4g} median {statistics.median(values):.4g} max {max(values):.4g} "
         f"(n={len(values)})"
     )
+
+
+@dataclass(frozen=True)
+class Figure:
+    """One figure of the summary: its measurements (one for a figure measured once)."""
+
+    name: str
+    values: tuple[float, ...]
+    unit: str = ""
+
+    @classmethod
+    def ratio(cls, name: str, numerators: Sequence[float], denominators: Sequence[float]) -> Figure:
+        """The per-pair ratios of two series measured alternately."""
+        pairs = zip(numerators, denominators, strict=True)
+        return cls(name, tuple(a / b for a, b in pairs), "x")
+
+    @property
+    def value(self) -> float:
+        return statistics.median(self.values)
+
+    def line(self) -> str:
+        text = f"{self.name}: {self.value:.4g}" + (f" {self.unit}" if self.unit else "")
+        if len(self.values) > 1:
+            text += f"  [{summary(self.values)}]"
+        return text
+
+
+def print_figures(figures: Sequence[Figure]) -> None:
+    for figure in figures:
+        print(figure.line())
+
+
+def parse_lines(text: str) -> dict[str, float]:
+    """The ``name: value`` lines of ``text`` (what the quick-mode test reads back)."""
+    found = (LINE.match(line) for line in text.splitlines())
+    return {m["name"]: float(m["value"]) for m in found if m}
+
+
+def parse_args(
+    parser: argparse.ArgumentParser,
+    argv: Sequence[str] | None,
+    full: dict[str, Any],
+    quick: dict[str, Any],
+) -> argparse.Namespace:
+    """Parse ``argv`` with a ``--quick`` flag; options left unset take ``quick`` or ``full``."""
+    parser.add_argument(
+        "--quick", action="store_true", help="a smoke run in seconds: tiny budgets, 1-2 repeats"
+    )
+    args = parser.parse_args(argv)
+    for key, value in (quick if args.quick else full).items():
+        if getattr(args, key, None) is None:
+            setattr(args, key, value)
+    return args

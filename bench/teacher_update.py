@@ -1,26 +1,30 @@
 """Wall time of one self-paced teacher update on a recorded 16384-step two-door iteration.
 
-Records one iteration of the product two-door env (SAC's initial, random policy; contexts from
-the initial distribution), then times the SPDL-style (Ĵ) and RM-guided (Ĵ_RM) updates on it,
-each from the same starting state, alternating. Prints ``name: value`` lines.
+Records one iteration of the product two-door env (random actions; contexts from the initial
+distribution), then times the SPDL-style (Ĵ) and RM-guided (Ĵ_RM) updates on it, each from the
+same starting state, alternating. Prints ``name: value`` lines.
 
-    python bench/teacher_update.py [--repeats 7] [--steps 16384]
+    python bench/teacher_update.py [--repeats 7] [--steps 16384] [--quick]
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
-import statistics
 import time
+from collections.abc import Sequence
 
 import gymnasium as gym
 import numpy as np
 import torch
-from common import load_config, summary
+from common import Figure, load_config, parse_args, print_figures, summary
 from hydra.utils import instantiate
 
 from rmsprl.episodes import CurriculumWrapper
+
+FULL = {"repeats": 7, "steps": 16384}
+QUICK = {"repeats": 2, "steps": 2048}
+NAMES = {"spdl": "teacher_update_s_spdl", "rm_sprl": "teacher_update_s_rm"}
 
 
 def record_iteration(teacher, machine, gamma: float, steps: int, seed: int) -> list:
@@ -36,15 +40,10 @@ def record_iteration(teacher, machine, gamma: float, steps: int, seed: int) -> l
     return env.pop_finished()
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=7)
-    parser.add_argument("--steps", type=int, default=16384)
-    args = parser.parse_args()
+def measure(args: argparse.Namespace) -> list[Figure]:
     torch.set_num_threads(1)
-
     teachers = {}
-    for name in ("spdl", "rm_sprl"):
+    for name in NAMES:
         # K_OFFSET = K_α = 0: the timed update is a full one, with α > 0.
         cfg = load_config(
             f"teacher={name}", "case.self_paced.k_offset=0", "case.self_paced.k_alpha=0"
@@ -60,21 +59,26 @@ def main() -> None:
         f"recorded: {len(episodes)} episodes in {args.steps} steps, "
         f"mean return {returns.mean():.3f}"
     )
-
     times: dict[str, list[float]] = {name: [] for name in teachers}
+    accepted = dict.fromkeys(teachers, 0)
     for _ in range(args.repeats):
         for name, teacher in teachers.items():
             fresh = copy.deepcopy(teacher)
             start = time.perf_counter()
             report = fresh.update(episodes)
             times[name].append(time.perf_counter() - start)
-            assert report["update_ok"] == 1.0, report
+            accepted[name] += int(report.get("update_ok") == 1.0)
     for name, values in times.items():
-        print(f"  {name}: {summary(values)} s")
-    key = {"spdl": "teacher_update_s_spdl", "rm_sprl": "teacher_update_s_rm"}
-    for name, values in times.items():
-        print(f"{key[name]}: {statistics.median(values):.4f}")
+        print(f"  {name}: {summary(values)} s; accepted {accepted[name]} of {args.repeats}")
+    return [Figure(NAMES[name], tuple(values), "s") for name, values in times.items()]
+
+
+def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int)
+    parser.add_argument("--steps", type=int)
+    return parse_args(parser, argv, FULL, QUICK)
 
 
 if __name__ == "__main__":
-    main()
+    print_figures(measure(parse()))

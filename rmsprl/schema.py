@@ -119,6 +119,13 @@ class SACConfig:
 
 
 @dataclass
+class SbxSACConfig(SACConfig):
+    """``learner=sbx_sac`` (:class:`rmsprl.sbx_sac.SAC`): SB3's keys and ``updates_per_call``."""
+
+    updates_per_call: int = 1
+
+
+@dataclass
 class RunnerConfig:
     _target_: str = MISSING
     _partial_: bool = True
@@ -145,6 +152,7 @@ SCHEMAS: dict[str, type] = {
     "rmsprl.teachers.ALPGMMTeacher": ALPGMMTeacherConfig,
     "gymnasium.make": EnvConfig,
     "stable_baselines3.SAC": SACConfig,
+    "rmsprl.sbx_sac.SAC": SbxSACConfig,
     "rmsprl.runner.CurriculumRunner": RunnerConfig,
     "rmsprl.evaluation.Evaluator": EvaluationConfig,
 }

@@ -1,0 +1,114 @@
+"""``learner=sbx_sac``: SAC from sbx-rl (JAX) through the app, resumed exactly, bad keys.
+
+Needs the ``sbx`` extra, which ``make test`` installs (``EXTRAS=dev,sbx``); without it these
+tests fail to import rather than pass unseen.
+"""
+
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+import flax.linen as nn
+import pytest
+from conftest import CONF, TINY
+
+from rmsprl.__main__ import build_runner
+from rmsprl.errors import ConfigError
+from rmsprl.runner import TIMING_COLUMNS
+from rmsprl.sbx_sac import SAC, flax_activation
+
+REPO = CONF.parent
+SBX = ["learner=sbx_sac"]
+# As in test_resume.py: iteration boundaries fall inside rollouts (203 is no multiple of the
+# 5 * 8 steps between two training calls).
+RESUMABLE = [o for o in TINY if not o.startswith("runner.")] + [
+    "runner.n_step=203",
+    "runner.iterations=5",
+    "runner.eval_every=2",
+    "runner.progress_bar=false",
+]
+
+
+def read_metrics(run_dir: Path) -> list[dict]:
+    with (run_dir / "metrics.csv").open() as f:
+        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]
+
+
+def run_app(*overrides: str, run_dir: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "rmsprl", f"hydra.run.dir={run_dir}", *overrides],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def test_learner_has_the_case_settings_at_sb3s_update_to_data_ratio(compose_config, tmp_path):
+    learner = build_runner(compose_config(*SBX, "budget=paper"), tmp_path).learner
+    assert isinstance(learner, SAC)
+    assert learner.gamma == 0.98 and learner.learning_rate == 3e-4
+    assert learner.buffer_size == 150_000 and learner.batch_size == 64
+    assert learner.learning_starts == 500
+    # One gradient step per 5 env steps, as SB3's SAC with train_freq 5: 8 at a time.
+    assert (learner.train_freq.frequency, learner.gradient_steps) == (40, 8)
+    assert learner.policy.net_arch_pi == learner.policy.net_arch_qf == [64, 64]
+    assert learner.policy.activation_fn is nn.tanh
+
+
+def test_torch_activation_names_map_to_flax():
+    assert flax_activation("torch.nn.ReLU") is nn.relu
+    assert flax_activation("flax.linen.gelu") is nn.gelu
+    with pytest.raises(ConfigError, match="no flax activation for 'torch.nn.Magic'"):
+        flax_activation("torch.nn.Magic")
+
+
+def test_tiny_run_through_the_app(tmp_path):
+    run_dir = tmp_path / "run"
+    result = run_app(*SBX, *TINY, run_dir=run_dir)
+    assert result.returncode == 0, result.stderr
+    rows = read_metrics(run_dir)
+    assert [int(r["env_steps"]) for r in rows] == [200, 400, 600]
+    assert rows[1]["eval_success"] != "" and rows[2]["eval_return"] != ""
+    policy = SAC.load(run_dir / "policy.zip")
+    action, _ = policy.predict(policy.observation_space.sample())
+    assert policy.action_space.contains(action)
+
+
+def test_interrupted_run_resumes_to_the_same_rows_and_values(compose_config, tmp_path):
+    """Same seed, same metrics; and a run resumed from a checkpoint ends as one never stopped."""
+    build_runner(compose_config(*SBX, *RESUMABLE), tmp_path / "reference").run()
+    runner = build_runner(compose_config(*SBX, *RESUMABLE), tmp_path / "run")
+    end_iteration = runner.end_iteration
+
+    def interrupted(steps: int) -> None:
+        end_iteration(steps)
+        if runner.iteration == 3:
+            raise KeyboardInterrupt
+
+    runner.end_iteration = interrupted
+    with pytest.raises(KeyboardInterrupt):
+        runner.run()
+    rows = build_runner(compose_config(*SBX, *RESUMABLE), tmp_path / "run").run()
+    assert [r["iteration"] for r in rows] == [1, 2, 3, 4, 5]
+    reference = read_metrics(tmp_path / "reference")
+    assert read_metrics(tmp_path / "run") == reference
+    assert {r["eval_return"] for r in reference} != {""}
+
+
+@pytest.mark.parametrize(
+    ("override", "expected"),
+    [
+        ("+learner.gradient_stepz=4", "learner.gradient_stepz: Key 'gradient_stepz' not in"),
+        ("learner.updates_per_call=0", "learner.updates_per_call: must be an integer >= 1"),
+        ("learner.updates_per_call=abc", "learner.updates_per_call: Value 'abc' of type 'str'"),
+    ],
+)
+def test_bad_learner_config_stops_with_one_line(tmp_path, override, expected):
+    result = run_app(*SBX, override, run_dir=tmp_path / "run")
+    assert result.returncode == 2, result.stderr
+    output = result.stdout + result.stderr
+    assert "Traceback" not in output
+    errors = [line for line in output.splitlines() if "invalid config" in line]
+    assert len(errors) == 1 and expected in errors[0], output
