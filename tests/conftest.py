@@ -1,3 +1,5 @@
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -6,6 +8,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
+REPO = CONF.parent
 
 # A budget far below `quick`: a few hundred env steps, for smoke runs of the whole app.
 TINY = [
@@ -29,3 +32,14 @@ def compose_config():
             return compose("config", overrides=list(overrides))
 
     return _compose
+
+
+def run_app(*overrides: str, run_dir: Path) -> subprocess.CompletedProcess:
+    """``python -m rmsprl <overrides>`` in a subprocess, its run directory ``run_dir``."""
+    return subprocess.run(
+        [sys.executable, "-m", "rmsprl", f"hydra.run.dir={run_dir}", *overrides],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )

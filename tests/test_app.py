@@ -3,13 +3,11 @@ bad input stops before any work with one line naming the field."""
 
 import csv
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import CONF, TINY
+from conftest import CONF, TINY, run_app
 
 from rmsprl.__main__ import build_runner
 from rmsprl.runner import TIMING_COLUMNS, metric_columns
@@ -126,16 +124,6 @@ def comparable(rows: list[dict]) -> list[dict]:
         }
         for r in rows
     ]
-
-
-def run_app(*overrides: str, run_dir: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "rmsprl", f"hydra.run.dir={run_dir}", *overrides],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
 
 
 @pytest.mark.parametrize(

@@ -5,13 +5,11 @@ tests fail to import rather than pass unseen.
 """
 
 import csv
-import subprocess
-import sys
 from pathlib import Path
 
 import flax.linen as nn
 import pytest
-from conftest import CONF, TINY
+from conftest import CONF, TINY, run_app
 
 from rmsprl.__main__ import build_runner
 from rmsprl.errors import ConfigError
@@ -33,16 +31,6 @@ RESUMABLE = [o for o in TINY if not o.startswith("runner.")] + [
 def read_metrics(run_dir: Path) -> list[dict]:
     with (run_dir / "metrics.csv").open() as f:
         return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]
-
-
-def run_app(*overrides: str, run_dir: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "rmsprl", f"hydra.run.dir={run_dir}", *overrides],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
 
 
 def test_learner_has_the_case_settings_at_sb3s_update_to_data_ratio(compose_config, tmp_path):
