@@ -7,10 +7,12 @@ module reads the config object: the runner, teachers, envs and learner get plain
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import logging
 import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -139,6 +141,8 @@ class RunFailed(Exception):
         return str(self.args[1])
 
 
+# Locked (flock) by the process running the run.
+LOCK_FILE = ".lock"
 # Written in the run directory at its first start: the commit of the code that started it.
 PROVENANCE_FILE = "provenance.json"
 # Written in the run directory when a run fails, removed when it starts again; the sweep report
@@ -181,9 +185,33 @@ def _record_failure(output_dir: Path, code: int, error: str) -> None:
         (output_dir / FAILURE_FILE).write_text(json.dumps({"exit_code": code, "error": error}))
 
 
+@contextlib.contextmanager
+def exclusive(output_dir: Path) -> Iterator[None]:
+    """Hold the run directory's lock: a second process on the same run waits for the first.
+
+    Two figure targets (or two launches of one) can need the same run; the second then finds
+    it finished, or resumes it, instead of writing into it at the same time.
+    """
+    with (output_dir / LOCK_FILE).open("a") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            log.info("%s is being run by another process; waiting for it", output_dir)
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
 @hydra.main(version_base=None, config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> float:
     output_dir = Path(HydraConfig.get().runtime.output_dir)
+    with exclusive(output_dir):
+        return _main(cfg, output_dir)
+
+
+def _main(cfg: DictConfig, output_dir: Path) -> float:
     with contextlib.suppress(OSError):
         (output_dir / FAILURE_FILE).unlink(missing_ok=True)  # this attempt's outcome replaces it
     try:

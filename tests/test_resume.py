@@ -1,6 +1,7 @@
 """Runs survive interruption (SIGKILL, full or read-only disks) and resume exactly."""
 
 import csv
+import fcntl
 import os
 import signal
 import subprocess
@@ -237,3 +238,24 @@ def test_a_mujoco_run_resumes_mid_episode_to_the_same_values(compose_config, tmp
         runner.run()
     build_runner(compose_config(*overrides), tmp_path / "run").run()
     assert read_metrics(tmp_path / "run") == read_metrics(tmp_path / "reference")
+
+
+def test_a_second_process_on_the_same_run_waits_for_the_first(tmp_path):
+    """Two launches needing one run (two figure targets): the second waits for the lock."""
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    command = [sys.executable, "-m", "rmsprl", f"hydra.run.dir={run_dir}", *TINY]
+    with (run_dir / ".lock").open("a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # this test is the first process
+        second = subprocess.Popen(command, cwd=REPO, stdout=subprocess.DEVNULL)
+        deadline = time.monotonic() + 120
+        log = run_dir / "rmsprl.log"
+        while not (log.exists() and "waiting for it" in log.read_text()):
+            assert second.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        time.sleep(0.5)
+        assert second.poll() is None and not (run_dir / "metrics.csv").exists()
+        fcntl.flock(lock, fcntl.LOCK_UN)
+    assert second.wait(timeout=300) == 0
+    with (run_dir / "metrics.csv").open() as f:
+        assert [r["iteration"] for r in csv.DictReader(f)] == ["1", "2", "3"]
