@@ -300,15 +300,11 @@ def _markdown(table: pd.DataFrame) -> str:
 
 
 EXPERIMENTS = {
-    "fig2": Experiment(
-        "Figure 2, two-door", ("two_door",), ALL_METHODS, (curves, welch), ("eval_success",)
-    ),
+    "fig2": Experiment("Figure 2, two-door", ("two_door",), ALL_METHODS, (curves, welch)),
     "fig3": Experiment(
         "Figure 3, swimmer", ("swimmer",), ALL_METHODS, (curves, welch), ("eval_return",)
     ),
-    "fig4": Experiment(
-        "Figure 4, half-cheetah", ("halfcheetah",), ALL_METHODS, (curves, welch), ("eval_success",)
-    ),
+    "fig4": Experiment("Figure 4, half-cheetah", ("halfcheetah",), ALL_METHODS, (curves, welch)),
     "fig5": Experiment(
         "Figure 5, self-paced curricula", ("swimmer", "halfcheetah"), SELF_PACED, (curricula,)
     ),
