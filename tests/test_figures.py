@@ -32,12 +32,13 @@ def write_run(
     iterations: int | None = None,
     budget: str = "quick",
 ) -> Path:
-    """A run directory as the runner leaves it: metrics.csv, run_config.yaml, policy.zip."""
+    """A run directory as the runner leaves it: metrics.csv, .hydra/config.yaml, policy.zip."""
     path = run_directory(root, case, teacher, budget, seed)
     path.mkdir(parents=True)
     pd.DataFrame(rows).to_csv(path / "metrics.csv", index=False)
     iterations = len(rows) if iterations is None else iterations
-    OmegaConf.save({"runner": {"iterations": iterations}}, path / "run_config.yaml")
+    (path / ".hydra").mkdir()
+    OmegaConf.save({"runner": {"iterations": iterations}}, path / ".hydra" / "config.yaml")
     (path / "policy.zip").write_bytes(b"")
     return path
 

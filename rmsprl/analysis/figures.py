@@ -42,6 +42,7 @@ from rmsprl.analysis.runs import (
     seed_quantiles,
     welch_tests,
 )
+from rmsprl.analysis.sweep_report import markdown_table
 from rmsprl.provenance import git_commit
 
 log = logging.getLogger(__name__)
@@ -204,7 +205,7 @@ def welch(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> 
     table = pd.DataFrame(rows)
     table.to_csv(out / f"{name}_welch.csv", index=False)
     title = f"Welch's t-test, {_label(REFERENCE)} against each method, final values"
-    return f"#### {title}\n\n{_markdown(table)}"
+    return f"#### {title}\n\n{markdown_table(table, missing='—')}"
 
 
 # A curriculum has "reached" the target once KL(ρ‖φ) falls below this (nats).
@@ -248,7 +249,7 @@ def curriculum_summary(exp: Experiment, name: str, runs: dict[str, list[Run]], o
         )
     table = pd.DataFrame(rows)
     table.to_csv(out / f"{name}_curricula.csv", index=False)
-    return f"#### The curricula\n\n{_markdown(table)}"
+    return f"#### The curricula\n\n{markdown_table(table, missing='—')}"
 
 
 def final_table(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
@@ -264,7 +265,7 @@ def final_table(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Pat
         rows.append(row)
     table = pd.DataFrame(rows).fillna("—")
     table.to_csv(out / f"{name}.csv", index=False)
-    return _markdown(table)
+    return markdown_table(table, missing="—")
 
 
 def final_means(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
@@ -285,18 +286,7 @@ def final_means(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Pat
     table = pd.DataFrame(rows).fillna("—")
     table.to_csv(out / f"{name}.csv", index=False)
     goal = ", ".join(f"{m:g}" for m in target.mean)
-    return f"{_markdown(table)}\nThe target distribution's mean is ({goal}).\n"
-
-
-def _markdown(table: pd.DataFrame) -> str:
-    def cell(value: object) -> str:
-        if isinstance(value, float):
-            return "—" if math.isnan(value) else f"{value:.4g}"
-        return str(value)
-
-    lines = ["| " + " | ".join(map(str, table.columns)) + " |", "|" + "---|" * table.shape[1]]
-    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in table.itertuples(False)]
-    return "\n".join(lines) + "\n"
+    return f"{markdown_table(table, missing='—')}\nThe target distribution's mean is ({goal}).\n"
 
 
 EXPERIMENTS = {

@@ -9,6 +9,7 @@ whichever command made them.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import warnings
 from collections.abc import Iterable, Sequence
@@ -20,12 +21,14 @@ import pandas as pd
 from omegaconf import OmegaConf
 from scipy import stats
 
-from rmsprl.analysis.sweep_report import FAILURE_FILE
-
 PROVENANCE_FILE = "provenance.json"  # rmsprl.__main__.PROVENANCE_FILE
+
+log = logging.getLogger(__name__)
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 FINISHED, INCOMPLETE, FAILED, MISSING = "finished", "incomplete", "failed", "missing"
+# Written in a run directory by rmsprl.__main__ when the run fails (its FAILURE_FILE).
+FAILURE_FILE = "failure.json"
 
 
 def excluded_override_keys() -> frozenset[str]:
@@ -71,24 +74,56 @@ class Run:
         return self.status == FINISHED
 
 
+def expected_iterations(job_dir: Path) -> int | None:
+    """The run's ``runner.iterations``, from the config Hydra saved beside it."""
+    try:
+        value = OmegaConf.select(
+            OmegaConf.load(job_dir / ".hydra" / "config.yaml"), "runner.iterations"
+        )
+        return int(value)
+    except Exception as err:  # any unreadable config: the job counts as incomplete
+        log.warning("%s: cannot read runner.iterations from .hydra/config.yaml (%s)", job_dir, err)
+        return None
+
+
+def read_metrics(path: Path) -> pd.DataFrame | None:
+    """``metrics.csv`` at ``path``, or None when it is absent or unreadable."""
+    if not path.exists():
+        return None
+    try:
+        return pd.read_csv(path)
+    except (pd.errors.EmptyDataError, pd.errors.ParserError) as err:
+        log.warning("%s: unreadable (%s)", path, err)
+        return None
+
+
+def run_status(job_dir: Path, metrics: pd.DataFrame | None) -> tuple[str, str]:
+    """Failed (``failure.json``), finished (every iteration has a row and ``policy.zip``
+    exists) or incomplete, with why it failed or how far it got."""
+    failure = job_dir / FAILURE_FILE
+    if failure.exists():
+        try:
+            record = json.loads(failure.read_text())
+            return FAILED, f"exit {record.get('exit_code')}: {record.get('error')}"
+        except (OSError, ValueError):
+            return FAILED, f"{FAILURE_FILE} unreadable"
+    iterations = expected_iterations(job_dir)
+    rows = 0 if metrics is None else len(metrics)
+    if iterations is not None and rows == iterations and (job_dir / "policy.zip").exists():
+        return FINISHED, ""
+    return INCOMPLETE, f"{rows} of {iterations} iterations"
+
+
 def read_run(path: Path, case: str, teacher: str, seed: int) -> Run:
-    """The run in ``path``: finished when ``policy.zip`` exists and every iteration has a row."""
-    metrics_path = path / "metrics.csv"
-    metrics = pd.read_csv(metrics_path) if metrics_path.exists() else pd.DataFrame()
+    """The run in ``path`` (see :func:`run_status`); missing when it has no metrics yet."""
+    metrics = read_metrics(path / "metrics.csv")
     commit = None
     if (path / PROVENANCE_FILE).exists():
         commit = json.loads((path / PROVENANCE_FILE).read_text()).get("commit")
-    if (path / FAILURE_FILE).exists():
-        error = json.loads((path / FAILURE_FILE).read_text()).get("error", "")
-        return Run(case, teacher, seed, path, FAILED, metrics, error, commit)
-    if metrics.empty:
-        return Run(case, teacher, seed, path, MISSING, metrics, commit=commit)
-    iterations = None
-    if (path / "run_config.yaml").exists():
-        iterations = OmegaConf.load(path / "run_config.yaml").runner.iterations
-    done = (path / "policy.zip").exists() and len(metrics) == iterations
-    detail = f"{len(metrics)} of {iterations} iterations"
-    status = FINISHED if done else INCOMPLETE
+    if (metrics is None or metrics.empty) and not (path / FAILURE_FILE).exists():
+        return Run(case, teacher, seed, path, MISSING, pd.DataFrame(), commit=commit)
+    status, detail = run_status(path, metrics)
+    metrics = pd.DataFrame() if metrics is None else metrics
     return Run(case, teacher, seed, path, status, metrics, detail, commit)
 
 

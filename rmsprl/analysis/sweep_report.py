@@ -22,7 +22,6 @@ killed — rerunning the sweep resumes it).
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import math
 import re
@@ -37,14 +36,14 @@ import pandas as pd
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf
 
+from rmsprl.analysis.runs import FAILED, FINISHED, INCOMPLETE, read_metrics, run_status
+from rmsprl.analysis.runs import FAILURE_FILE as FAILURE_FILE  # the file a failed job leaves
+
 log = logging.getLogger(__name__)
 
-# Written in a run directory by rmsprl.__main__ when the run fails (its FAILURE_FILE).
-FAILURE_FILE = "failure.json"
 SEED_KEY = "seed"
 # Overrides that change no result: not part of a setting.
 IGNORED_KEYS = frozenset({"runner.progress_bar"})
-FINISHED, FAILED, INCOMPLETE = "finished", "failed", "incomplete"
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 
 
@@ -102,42 +101,6 @@ def setting_label(overrides: dict[str, str]) -> str:
     return ",".join(f"{k}={v}" for k, v in items)
 
 
-def _expected_iterations(job_dir: Path) -> int | None:
-    try:
-        value = OmegaConf.select(
-            OmegaConf.load(job_dir / ".hydra" / "config.yaml"), "runner.iterations"
-        )
-        return int(value)
-    except Exception as err:  # any unreadable config: the job counts as incomplete
-        log.warning("%s: cannot read runner.iterations from .hydra/config.yaml (%s)", job_dir, err)
-        return None
-
-
-def _read_metrics(path: Path) -> pd.DataFrame | None:
-    if not path.exists():
-        return None
-    try:
-        return pd.read_csv(path)
-    except (pd.errors.EmptyDataError, pd.errors.ParserError) as err:
-        log.warning("%s: unreadable (%s)", path, err)
-        return None
-
-
-def _job_status(job_dir: Path, metrics: pd.DataFrame | None) -> tuple[str, str]:
-    failure = job_dir / FAILURE_FILE
-    if failure.exists():
-        try:
-            record = json.loads(failure.read_text())
-            return FAILED, f"exit {record.get('exit_code')}: {record.get('error')}"
-        except (OSError, ValueError):
-            return FAILED, f"{FAILURE_FILE} unreadable"
-    iterations = _expected_iterations(job_dir)
-    rows = 0 if metrics is None else len(metrics)
-    if iterations is not None and rows == iterations and (job_dir / "policy.zip").exists():
-        return FINISHED, ""
-    return INCOMPLETE, f"{rows} of {iterations} iterations"
-
-
 def load_sweep(root: str | Path) -> Sweep:
     """Read every job of the multirun directory ``root`` (its overrides, status and metrics)."""
     root = Path(root)
@@ -153,8 +116,8 @@ def load_sweep(root: str | Path) -> Sweep:
             OmegaConf.load(hydra_dir / "hydra.yaml"), "hydra.runtime.choices"
         )
         choices = {} if choices is None else OmegaConf.to_container(choices)
-        metrics = _read_metrics(job_dir / "metrics.csv")
-        status, error = _job_status(job_dir, metrics)
+        metrics = read_metrics(job_dir / "metrics.csv")
+        status, error = run_status(job_dir, metrics)
         name = job_dir.relative_to(root).as_posix()
         label = setting_label(overrides)
         seed = overrides.get(SEED_KEY)
@@ -354,10 +317,12 @@ def best_config(sweep: Sweep, setting: str, out_dir: Path) -> str:
     return "\n".join(header) + "\n" + OmegaConf.to_yaml(tree)
 
 
-def _markdown(table: pd.DataFrame) -> str:
+def markdown_table(table: pd.DataFrame, missing: str = "") -> str:
+    """``table`` as a Markdown table: floats to 4 significant digits, ``missing`` for NaN."""
+
     def cell(value: Any) -> str:
         if value is None or (isinstance(value, float) and math.isnan(value)) or value is pd.NA:
-            return ""
+            return missing
         if isinstance(value, float):
             return f"{value:.4g}"
         return str(value).replace("|", "\\|")
@@ -384,7 +349,7 @@ def write_report(sweep: Sweep, ranking: pd.DataFrame, out: Path) -> list[Path]:
         f"Criterion: {ranking.attrs['criterion']}. "
         f"Best final value {ranking.attrs['best_final']:.4g}, "
         f"threshold {ranking.attrs['threshold']:.4g}.\n\n"
-        + _markdown(ranking)
+        + markdown_table(ranking)
         + _failures_md(sweep)
     )
     sweep.jobs.to_csv(paths[2], index=False)
@@ -398,7 +363,7 @@ def _failures_md(sweep: Sweep) -> str:
     bad = sweep.jobs[sweep.jobs.status != FINISHED]
     if bad.empty:
         return ""
-    return "\n## Jobs that did not finish\n\n" + _markdown(bad[["job", "status", "error"]])
+    return "\n## Jobs that did not finish\n\n" + markdown_table(bad[["job", "status", "error"]])
 
 
 def main(argv: Sequence[str] | None = None) -> int:
