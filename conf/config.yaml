@@ -5,6 +5,10 @@ defaults:
   - teacher: rm_sprl
   - learner: sac
   - mapping: expert  # F for RM-guided SPRL: expert (case.mapping or the env's) or derived
+  # published (the code behind the paper's figures) or paper (the supplement's text); the
+  # second file holds what the protocol sets for this case, where it sets anything.
+  - protocol: published
+  - optional protocol_case: ${protocol}_${case}
   - _self_
   - budget: quick
 

@@ -206,7 +206,7 @@ def probe_mapping(
     probes = probes_for(env, settings)
     probe = MappingProbe(
         env.reward_machine,
-        type(env).label,
+        env.label,
         probes,
         seed=settings.seed,
         base_contexts=settings.base_contexts,

@@ -53,6 +53,27 @@ def marginal(
     return mean[idx], torch.linalg.cholesky(rows @ rows.T)
 
 
+def log_box_probability(
+    mean: torch.Tensor, chol: torch.Tensor, low: torch.Tensor, high: torch.Tensor
+) -> torch.Tensor:
+    """Σ_j log P(low_j ≤ c_j ≤ high_j) under each coordinate's marginal ``N(μ_j, Σ_jj)``.
+
+    The log of the box's probability when the covariance is diagonal (the coordinates are then
+    independent); with correlations, the probability of the product of the marginals.
+    Differentiable in ``mean`` and ``chol``, and finite for a mean far outside the box.
+    """
+    std = torch.sqrt((chol * chol).sum(-1))
+    a = (low - mean) / std
+    b = (high - mean) / std
+    # log(Φ(b) − Φ(a)) from log Φ, on the side of 0 where the tails are small: Φ(b) − Φ(a)
+    # = Φ(−a) − Φ(−b) for a > 0.
+    flip = a > 0
+    lo, hi = torch.where(flip, -b, a), torch.where(flip, -a, b)
+    log_hi = torch.special.log_ndtr(hi)
+    log_inside = log_hi + torch.log1p(-torch.exp(torch.special.log_ndtr(lo) - log_hi))
+    return log_inside.sum()
+
+
 class GaussianContextDistribution:
     """A Gaussian over contexts, parameterised by its mean and lower Cholesky factor."""
 
@@ -161,12 +182,6 @@ class GaussianContextDistribution:
             draws[outside] = redraw
             outside = np.any((draws < low) | (draws > high), axis=1)
         return np.clip(draws, low, high)
-
-    def with_std_floor(self, floor: np.ndarray) -> GaussianContextDistribution:
-        """The same correlations with each coordinate's std raised to at least ``floor``."""
-        std = self.std
-        scale = np.maximum(std, floor) / std
-        return GaussianContextDistribution(self.mean.copy(), scale[:, None] * self.cholesky)
 
     def state_dict(self) -> dict[str, list]:
         return {"mean": self.mean.tolist(), "cholesky": self.cholesky.tolist()}

@@ -33,6 +33,28 @@ class Episode:
     success: bool
 
 
+def episode_state(episode: Episode) -> dict[str, Any]:
+    """An episode as JSON-serialisable values (for a teacher's ``state_dict``)."""
+    return {
+        "context": episode.context.tolist(),
+        "discounted_return": episode.discounted_return,
+        "transition_returns": episode.transition_returns.tolist(),
+        "length": episode.length,
+        "success": episode.success,
+    }
+
+
+def episode_from_state(state: dict[str, Any]) -> Episode:
+    """Inverse of :func:`episode_state`."""
+    return Episode(
+        context=np.asarray(state["context"], dtype=np.float64),
+        discounted_return=float(state["discounted_return"]),
+        transition_returns=np.asarray(state["transition_returns"], dtype=np.float64),
+        length=int(state["length"]),
+        success=bool(state["success"]),
+    )
+
+
 @dataclass(frozen=True)
 class EpisodeBatch:
     """The episodes of one iteration stacked into arrays, for vectorised teacher objectives."""

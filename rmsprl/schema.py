@@ -46,6 +46,13 @@ class SelfPacedTeacherConfig:
     kl_lb: float = MISSING
     gamma: float = MISSING
     optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
+    alpha_performance: str = "clip"
+    alpha_discount: bool = True
+    alpha_max: float | None = None
+    alpha_offset: str = "after_k_alpha"
+    trust_region_kl: str = "new_old"
+    warmup_episodes: str = "drop"
+    importance_weights: str = "truncated"
 
 
 @dataclass
@@ -98,6 +105,20 @@ class EnvConfig:
     id: str = MISSING
     product: bool = False
     max_episode_steps: int | None = None
+
+
+@dataclass
+class BoxCellsConfig:
+    x: list[int] = MISSING
+    y: list[int] = MISSING
+
+
+@dataclass
+class TwoDoorEnvConfig(EnvConfig):
+    """``env=two_door``: the generic keys and the two-door env's own."""
+
+    action_map: str = "rounded"
+    box: BoxCellsConfig = field(default_factory=BoxCellsConfig)
 
 
 @dataclass
@@ -157,6 +178,9 @@ SCHEMAS: dict[str, type] = {
     "rmsprl.evaluation.Evaluator": EvaluationConfig,
 }
 
+# Envs built by gymnasium.make, by id: an env with keys of its own has a schema of its own.
+ENV_SCHEMAS: dict[str, type] = {"rmsprl/TwoDoor-v0": TwoDoorEnvConfig}
+
 GROUPS = ("env", "teacher", "learner", "runner", "evaluation")
 
 
@@ -171,6 +195,8 @@ def validate(cfg: DictConfig) -> None:
         if node is None:
             raise ConfigError(group, "is missing; choose one of the options in conf/")
         schema = SCHEMAS.get(str(node.get("_target_")))
+        if schema is EnvConfig:
+            schema = ENV_SCHEMAS.get(str(node.get("id")), EnvConfig)
         if schema is None:
             continue
         try:

@@ -90,8 +90,9 @@ def test_smoke_run_writes_metrics_policy_and_teacher(compose_config, tmp_path, t
     assert table[0]["eval_success"] == "" and table[1]["eval_success"] != ""
     assert table[2]["eval_success"] != ""  # the last iteration is always evaluated
     if teacher.endswith("sprl") or teacher == "spdl":
-        assert table[0]["update_ok"] == ""  # K_OFFSET = 1: no update in iteration 1
-        assert table[1]["alpha"] in ("", "0.0")  # K_α = 1: the first update has α = 0
+        # protocol=published: the first update is at the end of iteration K_OFFSET = 1, with
+        # every episode since the start; each update reports its step
+        assert table[0]["update_ok"] != "" and float(table[0]["update_kl"]) >= 0.0
     assert (tmp_path / "policy.zip").exists()
     assert "rng" in json.loads((tmp_path / "teacher.json").read_text())
     assert any((tmp_path / "tensorboard").iterdir())
@@ -148,6 +149,10 @@ def comparable(rows: list[dict]) -> list[dict]:
         ("evaluation.episodes=0", "evaluation.episodes: must be an integer >= 1"),
         ("case.mapping={0-1:[5]}", "case.mapping.context_mapping[(0, 1)]: index 5 out of range"),
         ("case.mapping={0-1:[0]}", "case.mapping.context_mapping: no entry for (0, 0)"),
+        ("env.action_map=diagonal", "env.action_map: got 'diagonal'; allowed: equal_bins, rounded"),
+        ("env.box.y=[25,32]", "env.box: got {'x': [10, 15], 'y': [25, 32]}; allowed:"),
+        ("teacher.warmup_episodes=all", "teacher.warmup_episodes: got 'all'; allowed: drop, keep"),
+        ("teacher.alpha_max=-1", "teacher.alpha_max: must be > 0 or null"),
     ],
 )
 def test_bad_values_stop_with_one_line(tmp_path, override, expected):

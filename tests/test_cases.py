@@ -1,5 +1,7 @@
-"""Each case config carries the supplement's numbers (Tables 1–3, B.1) for every method."""
+"""Each case config carries the supplement's numbers (Tables 1–3, B.1) for every method, and
+``protocol=published`` (the default) the published code's where the two differ."""
 
+import numpy as np
 import pytest
 import torch
 from hydra.utils import instantiate
@@ -62,7 +64,7 @@ def diag(matrix) -> list[float]:
 @pytest.mark.parametrize("teacher", ["rm_sprl", "intermediate_sprl", "spdl"])
 def test_self_paced_numbers(compose_config, case, teacher):
     paper = SUPPLEMENT[case]
-    cfg = compose_config(f"case={case}", f"teacher={teacher}", "budget=paper")
+    cfg = compose_config(f"case={case}", f"teacher={teacher}", "budget=paper", "protocol=paper")
     t = cfg.teacher
     assert (t.epsilon, t.k_offset, t.k_alpha, t.zeta) == (
         paper["epsilon"],
@@ -83,7 +85,7 @@ def test_self_paced_numbers(compose_config, case, teacher):
 @pytest.mark.parametrize("case", sorted(SUPPLEMENT))
 def test_learner_and_other_methods_numbers(compose_config, case):
     paper = SUPPLEMENT[case]
-    cfg = compose_config(f"case={case}", "budget=paper")
+    cfg = compose_config(f"case={case}", "budget=paper", "protocol=paper")
     learner = cfg.learner
     assert {k: learner[k] for k in paper["sac"]} == paper["sac"]
     assert learner.gamma == paper["gamma"] and learner.learning_rate == paper["learning_rate"]
@@ -94,3 +96,102 @@ def test_learner_and_other_methods_numbers(compose_config, case):
     gg, ag = cfg.case.goal_gan, cfg.case.alp_gmm
     assert (gg.noise, gg.n_rollout, gg.p_success) == paper["goal_gan"]
     assert (ag.p_rand, ag.n_rollout, ag.buffer_size) == paper["alp_gmm"]
+
+
+# The published code's values where it differs from the supplement, read by hand from
+# cevahir-koprulu/rm-guided-sprl (66bb40e): deep_sprl/experiments/*_experiment.py and
+# deep_sprl/environments/two_door/*.py. Variances are (std)², as the experiments write them.
+PUBLISHED = {
+    "two_door": dict(
+        initial=([0, 0], [0.5**2, 0.5**2]),
+        target=([2, 2], [1.0, 1.0]),
+        goal_gan_n_rollout=100,
+        env=dict(action_map="rounded", box={"x": [10, 15], "y": [15, 20]}),
+    ),
+    "swimmer": dict(
+        initial=([0, 1], [0.1**2, 0.1**2]),
+        target=([-0.6, 1.6], [4e-3**2, 4e-3**2]),
+        goal_gan_n_rollout=200,
+        env={},
+    ),
+    "halfcheetah": dict(
+        initial=([0.5, 2, 4], [0.5**2] * 3),
+        target=([4, 7, 10], [4e-3**2] * 3),
+        goal_gan_n_rollout=200,
+        env={},
+    ),
+}
+# alpha_functions.py and the two teachers: |mean R| for SPDL and Intermediate SPRL (use of
+# np.abs), max(0, mean R) for RM-guided, no γ factor, α <= 1e5, α = 0 while update < K_α.
+PUBLISHED_ALPHA = {"rm_sprl": "clip", "rm_sprl_published": "clip"}
+
+
+@pytest.mark.parametrize("case", sorted(PUBLISHED))
+@pytest.mark.parametrize("teacher", ["rm_sprl", "rm_sprl_published", "intermediate_sprl", "spdl"])
+def test_published_protocol_numbers(compose_config, case, teacher):
+    published = PUBLISHED[case]
+    cfg = compose_config(f"case={case}", f"teacher={teacher}", "budget=paper")
+    assert cfg.protocol.name == "published"
+    t = cfg.teacher
+    assert list(t.initial.mean) == pytest.approx(published["initial"][0])
+    assert diag(t.initial.covariance) == pytest.approx(published["initial"][1])
+    assert list(t.target.mean) == pytest.approx(published["target"][0])
+    assert diag(t.target.covariance) == pytest.approx(published["target"][1])
+    assert t.alpha_performance == PUBLISHED_ALPHA.get(teacher, "abs")
+    assert (t.alpha_discount, t.alpha_max, t.alpha_offset) == (False, 1e5, "at_k_alpha")
+    assert (t.trust_region_kl, t.warmup_episodes) == ("old_new", "keep")
+    for key, value in published["env"].items():
+        assert cfg.env[key] == value
+    # Table 1's numbers are the published experiments' too.
+    paper = SUPPLEMENT[case]
+    assert (t.epsilon, t.k_offset, t.k_alpha) == (
+        paper["epsilon"],
+        paper["k_offset"],
+        paper["k_alpha"],
+    )
+
+
+@pytest.mark.parametrize("case", sorted(PUBLISHED))
+def test_published_goal_gan_pretrains_uniformly_with_the_published_refit_rate(compose_config, case):
+    cfg = compose_config(f"case={case}", "teacher=goal_gan", "budget=paper")
+    assert cfg.teacher.n_rollout == PUBLISHED[case]["goal_gan_n_rollout"]
+    assert cfg.teacher.pretrain_uniform_share == 1.0
+    paper = compose_config(f"case={case}", "teacher=goal_gan", "protocol=paper")
+    assert (paper.teacher.n_rollout, paper.teacher.pretrain_uniform_share) == (100, 0.1)
+
+
+@pytest.mark.parametrize("case", sorted(PUBLISHED))
+def test_each_published_item_can_be_mixed_into_the_paper_protocol(compose_config, case):
+    """Every item is an option of its own: the paper protocol with one published value."""
+    cfg = compose_config(
+        f"case={case}", "protocol=paper", "teacher.warmup_episodes=keep", "teacher.alpha_max=1e5"
+    )
+    assert (cfg.teacher.warmup_episodes, cfg.teacher.alpha_max) == ("keep", 1e5)
+    assert cfg.teacher.trust_region_kl == "new_old"
+    if case == "two_door":
+        mixed = compose_config("protocol=paper", "env.action_map=rounded")
+        assert (mixed.env.action_map, mixed.env.box.x) == ("rounded", [15, 19])
+
+
+@pytest.mark.parametrize("protocol", ["published", "paper"])
+@pytest.mark.parametrize("case", sorted(PUBLISHED))
+def test_each_protocol_builds_its_distributions_and_env(compose_config, case, protocol):
+    """The objects a run is built from, not only the config's numbers."""
+    from hydra.utils import instantiate
+
+    cfg = compose_config(f"case={case}", f"protocol={protocol}")
+    values = PUBLISHED[case] if protocol == "published" else SUPPLEMENT[case]
+    for name in ("initial", "target"):
+        built = instantiate(cfg.case[name])
+        np.testing.assert_allclose(built.mean, values[name][0])
+        np.testing.assert_allclose(np.diag(built.covariance), values[name][1])
+    env = instantiate(cfg.env)().unwrapped
+    if case == "two_door":
+        published = protocol == "published"
+        assert type(env.action_map).__name__ == ("RoundedActions" if published else "EqualBins")
+        box = PUBLISHED[case]["env"]["box"] if published else {"x": [15, 19], "y": [20, 24]}
+        assert (env.layout.box_x, env.layout.box_y) == (
+            range(box["x"][0], box["x"][1] + 1),
+            range(box["y"][0], box["y"][1] + 1),
+        )
+    env.close()

@@ -19,7 +19,7 @@ from rmsprl.check_mapping import (
     probe_mapping,
 )
 from rmsprl.envs import HALF_CHEETAH_ID, SWIMMER_ID, TWO_DOOR_ID
-from rmsprl.envs.two_door import TWO_DOOR_MACHINE, TWO_DOOR_MAPPING, TwoDoorEnv
+from rmsprl.envs.two_door import TWO_DOOR_MACHINE, TWO_DOOR_MAPPING
 from rmsprl.errors import ConfigError
 from rmsprl.reward_machines import ContextMapping
 from rmsprl.reward_machines.probe import MappingProbe
@@ -102,13 +102,13 @@ def test_derived_two_door_sets_follow_the_geometry(envs):
 def test_only_reachable_rm_states_are_probed_on_the_grid(envs):
     env = envs["two_door"]
     probes = grid_probes(env, ProbeSettings())
-    probe = MappingProbe(TWO_DOOR_MACHINE, TwoDoorEnv.label, probes, 0, 2, 32)
+    probe = MappingProbe(TWO_DOOR_MACHINE, env.unwrapped.label, probes, 0, 2, 32)
     rows_of_q0 = {probes.steps[t][0][1] for t in np.flatnonzero(probe.reachable[0])}
     assert rows_of_q0 == set(range(31, 40))  # q0 never leaves the start room
     # Probed everywhere, q0 just below the second door row would make F(0,0) depend on c[1]
     # (door2 keeps q0, a wall kills): a state no episode reaches.
     everywhere = dataclasses.replace(probes, start=None)
-    report = MappingProbe(TWO_DOOR_MACHINE, TwoDoorEnv.label, everywhere, 0, 2, 32).report()
+    report = MappingProbe(TWO_DOOR_MACHINE, env.unwrapped.label, everywhere, 0, 2, 32).report()
     assert report.derived[(0, 0)] == (1,)
 
 

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 import torch
-from scipy.stats import multivariate_normal
+from scipy.stats import multivariate_normal, norm
 
-from rmsprl.distributions import GaussianContextDistribution
+from rmsprl.distributions import GaussianContextDistribution, log_box_probability
 from rmsprl.errors import ConfigError
 
 
@@ -70,11 +70,27 @@ def test_state_dict_round_trip(dist):
     np.testing.assert_array_equal(restored.cholesky, dist.cholesky)
 
 
-def test_std_floor_keeps_correlations(dist):
-    floored = dist.with_std_floor(np.array([2.0, 0.1, 0.1]))
-    np.testing.assert_allclose(floored.std, np.maximum(dist.std, [2.0, 0.1, 0.1]))
-    corr = dist.covariance / np.outer(dist.std, dist.std)
-    np.testing.assert_allclose(floored.covariance / np.outer(floored.std, floored.std), corr)
+def test_box_probability_is_the_product_of_the_marginals_for_a_diagonal_covariance():
+    mean, std = np.array([0.5, -3.9]), np.array([0.3, 0.05])
+    low, high = np.array([0.0, -4.0]), np.array([1.0, 4.0])
+    expected = np.prod(norm.cdf((high - mean) / std) - norm.cdf((low - mean) / std))
+    got = log_box_probability(*(torch.as_tensor(v) for v in (mean, np.diag(std), low, high)))
+    assert float(got) == pytest.approx(np.log(expected), rel=1e-12)
+    rng = np.random.default_rng(0)
+    draws = mean + rng.standard_normal((200_000, 2)) * std
+    inside = np.all((draws >= low) & (draws <= high), axis=1).mean()
+    assert inside == pytest.approx(expected, abs=0.005)
+
+
+def test_box_probability_stays_finite_with_the_mean_far_outside():
+    mean = torch.tensor([30.0], dtype=torch.float64, requires_grad=True)
+    value = log_box_probability(
+        mean, torch.tensor([[1.0]]), torch.tensor([0.0]), torch.tensor([1.0])
+    )
+    expected = np.log(norm.sf(29.0) - norm.sf(30.0))
+    assert float(value) == pytest.approx(expected, rel=1e-9)
+    value.backward()
+    assert torch.isfinite(mean.grad).all() and float(mean.grad) < 0
 
 
 @pytest.mark.parametrize(

@@ -6,12 +6,14 @@ import pytest
 
 import rmsprl  # noqa: F401  (registers the env ids)
 from rmsprl.distributions import GaussianContextDistribution
-from rmsprl.envs.two_door import TWO_DOOR_MACHINE, TwoDoorEnv
+from rmsprl.envs.two_door import SUPPLEMENT_BOX, TWO_DOOR_MACHINE, TwoDoorEnv
 from rmsprl.episodes import CurriculumWrapper, EpisodeBatch
 from rmsprl.errors import ConfigError
 from rmsprl.evaluation import Evaluator
 
-UP, LEFT, RIGHT = (TwoDoorEnv.action_for(m) for m in ("up", "left", "right"))
+# The supplement's layout: equal action bins, the box at columns 15..19, rows 20..24.
+SUPPLEMENT = {"action_map": "equal_bins", "box": SUPPLEMENT_BOX}
+UP, LEFT, RIGHT = (TwoDoorEnv(**SUPPLEMENT).action_for(m) for m in ("up", "left", "right"))
 # From the start (20, 35) with doors at column 20: door 1, the box, door 2, the goal.
 SOLUTION = [UP] * 11 + [LEFT] + [UP] + [RIGHT] + [UP] * 19
 
@@ -19,7 +21,10 @@ SOLUTION = [UP] * 11 + [LEFT] + [UP] + [RIGHT] + [UP] * 19
 def test_wrapper_draws_contexts_and_discounts_from_the_first_step():
     contexts = iter([np.zeros(2), np.array([1.0, -1.0])])
     env = CurriculumWrapper(
-        gym.make("rmsprl/TwoDoor-v0", product=True), lambda: next(contexts), TWO_DOOR_MACHINE, 0.9
+        gym.make("rmsprl/TwoDoor-v0", product=True, **SUPPLEMENT),
+        lambda: next(contexts),
+        TWO_DOOR_MACHINE,
+        0.9,
     )
     obs, _ = env.reset()
     np.testing.assert_array_equal(obs[-2:], [0.0, 0.0])
@@ -66,7 +71,7 @@ class ScriptedPolicy:
 def test_evaluator_uses_fixed_contexts_and_scores_success():
     target = GaussianContextDistribution.from_covariance([0.0, 0.0], 1e-12 * np.eye(2))
     space = gym.spaces.Box(-4.0, 4.0, (2,))
-    make_env = lambda: gym.make("rmsprl/TwoDoor-v0")  # noqa: E731
+    make_env = lambda: gym.make("rmsprl/TwoDoor-v0", **SUPPLEMENT)  # noqa: E731
     evaluator = Evaluator(make_env, target, space, gamma=0.98, episodes=3, seed=5)
     np.testing.assert_allclose(evaluator.contexts, 0.0, atol=1e-5)
     result = evaluator.evaluate(ScriptedPolicy())

@@ -1,5 +1,7 @@
 """The self-paced teacher's maths and behaviour on synthetic tasks whose answer is known."""
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -55,6 +57,13 @@ def random_batch(teacher: SelfPacedTeacher, n: int = 64, seed: int = 0) -> Episo
     return EpisodeBatch.from_episodes(
         episodes_from(contexts, transition_returns), 2, len(TRANSITIONS)
     )
+
+
+def optimiser_point(teacher: SelfPacedTeacher, x: np.ndarray) -> np.ndarray:
+    """The packed parameters ``x`` in the optimiser's units (it starts at 0 from the current
+    distribution), for a stand-in ``minimize`` that returns a chosen point."""
+    start = teacher.distribution
+    return (x - self_paced.pack(start)) / self_paced.optimisation_scale(start)
 
 
 def gradient(fn, x: np.ndarray) -> np.ndarray:
@@ -194,7 +203,9 @@ def test_an_update_that_worsens_the_objective_is_refused(monkeypatch):
     teacher = make_teacher(k_alpha=10_000)
 
     class Result:
-        x = self_paced.pack(teacher.distribution) + np.array([-0.1, -0.1, 0.0, 0.0, 0.0])
+        x = optimiser_point(
+            teacher, self_paced.pack(teacher.distribution) + np.array([-0.1, -0.1, 0, 0, 0])
+        )
         message = "forced"
 
     monkeypatch.setattr(self_paced, "minimize", lambda *a, **k: Result())
@@ -272,7 +283,7 @@ def test_near_singular_covariance_is_refused(monkeypatch, caplog):
 
     class Result:
         # Σ = L Lᵀ with L = [[0.5, 0], [0.5, 1e-6]]: the two coordinates almost equal.
-        x = np.array([0.0, 0.0, np.log(0.5), np.log(1e-6), 0.5])
+        x = optimiser_point(teacher, np.array([0.0, 0.0, np.log(0.5), np.log(1e-6), 0.5]))
         message = "forced"
 
     monkeypatch.setattr(self_paced, "minimize", lambda *a, **k: Result())
@@ -315,3 +326,107 @@ def test_published_variant_does_not_move_while_alpha_is_zero():
         np.testing.assert_allclose(new.mean, [0.0, 0.0], atol=1e-9)
     assert np.linalg.norm(history[-1][1].mean) > 0.05  # α > 0: it heads for the target
     assert history[-1][1].kl(teacher.target) < history[2][1].kl(teacher.target)
+
+
+HALF_CHEETAH_SPACE = gym.spaces.Box(
+    np.array([0.5, 2.0, 3.5]), np.array([4.0, 7.0, 10.0]), dtype=np.float64
+)
+
+
+def half_cheetah_teacher(mean, std, **overrides) -> SelfPacedTeacher:
+    """A teacher on Case 3's context box and mapping, aiming at its narrow target."""
+    from rmsprl.envs.half_cheetah import HALF_CHEETAH_MAPPING
+
+    args = dict(
+        initial=GaussianContextDistribution.from_covariance(mean, np.diag(np.square(std))),
+        target=GaussianContextDistribution.from_covariance([4.0, 7.0, 10.0], 1.6e-5 * np.eye(3)),
+        context_space=HALF_CHEETAH_SPACE,
+        mapping=HALF_CHEETAH_MAPPING,
+        sigma_lb=[0.004] * 3,
+        gamma=0.99,
+    )
+    args.update(overrides)
+    return make_teacher(**args)
+
+
+def half_cheetah_episodes(teacher, returns_of, n: int = 200, seed: int = 0):
+    """``n`` episodes drawn by ``teacher``, every reward on the transition (0, 1), F = {0}."""
+    rng = np.random.default_rng(seed)
+    contexts = np.stack([teacher.sample() for _ in range(n)])
+    machine = teacher.mapping.machine
+    transition_returns = np.zeros((n, len(machine.rm_transitions)))
+    transition_returns[:, machine.transition_index[(0, 1)]] = returns_of(contexts, rng)
+    return episodes_from(contexts, transition_returns)
+
+
+@pytest.mark.parametrize("estimator", ["episode", "rm"])
+def test_the_std_floor_does_not_freeze_the_curriculum(estimator):
+    """Fault 1: std at σ_LB, far from the narrow target (KL > D_KL-LB), α > 0. Each update
+    used to end marginally outside the std constraint and, stepped back to the start, report
+    success without moving (4 of 6 updates on the half-cheetah target). Now every update
+    moves almost to the trust region's edge and the floor holds on the Cholesky diagonal."""
+    teacher = half_cheetah_teacher([2.0, 5.0, 8.0], [0.004] * 3, estimator=estimator)
+    for k in range(6):
+        old = teacher.distribution
+        assert old.kl(teacher.target) > teacher.kl_lb
+        episodes = half_cheetah_episodes(teacher, lambda c, rng: 10.0 + rng.random(len(c)), seed=k)
+        report = teacher.update(episodes)
+        new = teacher.distribution
+        assert 0.5 * teacher.epsilon < new.kl(old) <= teacher.epsilon + 1e-12, k
+        assert np.all(np.diag(new.cholesky) >= 0.004) and np.all(new.std >= 0.004)
+        assert report["alpha"] > 0 and report["update_ok"] == 1.0
+        assert report["update_kl"] == pytest.approx(new.kl(old))
+
+
+def test_an_update_that_does_not_move_when_it_could_is_reported(monkeypatch, caplog):
+    """An optimiser that returns its start although the objective has a clear slope: the
+    update is counted as failed (update_ok 0), not as a success with no step."""
+    teacher = make_teacher()
+
+    class Result:
+        x = np.zeros(5)  # the start, in the optimiser's units
+        message = "forced"
+
+    monkeypatch.setattr(self_paced, "minimize", lambda *a, **k: Result())
+    history = run_synthetic(teacher, lambda c: (np.ones(len(c)), (3, 4)), updates=1)
+    ((_, new, report),) = history
+    assert report["alpha"] > 0  # the target pulls: a step towards it improves the objective
+    assert report["update_ok"] == 0.0 and report["update_kl"] == 0.0
+    assert teacher.failed_updates == 1 and "stalled" in caplog.text
+
+
+def test_the_mean_stays_inside_the_context_box_with_negative_returns():
+    """Fault 2: before the first flag every return is a control cost, α = 0, and Ĵ rewards
+    moving density away from the samples. The mean of c[0] sat on the box's lower edge, 0.5,
+    and used to leave the box (−0.26 measured), after which every sample was the same
+    clipped point. Now the mean stays inside, however the returns push."""
+    teacher = half_cheetah_teacher([0.5, 2.5, 4.0], [0.05, 0.3, 0.3], k_alpha=10_000)
+    for k in range(8):
+        episodes = half_cheetah_episodes(
+            teacher, lambda c, rng: -1.0 - 0.1 * rng.random(len(c)) - (c[:, 0] - 0.5), seed=k
+        )
+        teacher.update(episodes)
+        assert np.all(teacher.distribution.mean >= teacher.low), k
+        assert np.all(teacher.distribution.mean <= teacher.high), k
+
+
+def test_truncated_weights_estimate_the_return_of_the_contexts_as_they_are_drawn():
+    """Contexts are drawn from the Gaussian truncated to the box. Near an edge the truncated
+    weights estimate the expected return under the new distribution's contexts; the
+    untruncated ones (as published) are off by the ratio of the two boxes' probabilities."""
+    teacher = half_cheetah_teacher([0.6, 4.0, 6.0], [0.1, 0.5, 0.5])
+    rng = np.random.default_rng(1)
+    old = teacher.distribution
+    contexts = old.sample(rng, 200_000, teacher.low, teacher.high)
+    returns = 1.0 + contexts[:, 0]
+    batch = EpisodeBatch.from_episodes(episodes_from(contexts, np.zeros((len(contexts), 8))), 3, 8)
+    batch = dataclasses.replace(batch, returns=returns)
+    new = GaussianContextDistribution(old.mean - [0.08, 0, 0], old.cholesky)
+    drawn = new.sample(rng, 200_000, teacher.low, teacher.high)
+    expected = float(np.mean(1.0 + drawn[:, 0]))
+    box = (teacher.low, teacher.high)
+    truncated = self_paced.episode_return_estimate(batch, old, TWO_DOOR_MAPPING, box)
+    untruncated = self_paced.episode_return_estimate(batch, old, TWO_DOOR_MAPPING)
+    at_new = new.tensors()
+    assert float(truncated(*at_new)) == pytest.approx(expected, rel=0.01)
+    assert abs(float(untruncated(*at_new)) - expected) > 0.1

@@ -14,28 +14,39 @@ from rmsprl.envs.two_door import (
     CELL_PIXELS,
     COLOURS,
     GOAL,
+    PUBLISHED_BOX,
     START,
+    SUPPLEMENT_BOX,
     TWO_DOOR_MACHINE,
     TWO_DOOR_MAPPING,
     TwoDoorEnv,
     door_column,
     make_two_door,
 )
+from rmsprl.errors import ConfigError
 from rmsprl.reward_machines import RewardMachineWrapper
 
 CONTEXTS = [(0.0, 0.0), (-2.0, 3.0), (-4.0, 4.0)]
+# The supplement's layout (equal action bins, the 5 × 5 box at (15..19, 20..24)), which most
+# geometry tests below use; the published env's is the default (and is tested too).
+SUPPLEMENT = {"action_map": "equal_bins", "box": SUPPLEMENT_BOX}
+PUBLISHED = {"action_map": "rounded", "box": PUBLISHED_BOX}
+LAYOUTS = {"supplement": SUPPLEMENT, "published": PUBLISHED}
 
 
 def horizontal(from_x: int, to_x: int) -> list[str]:
     return ["right" if to_x > from_x else "left"] * abs(to_x - from_x)
 
 
-def moves_to_goal(context: tuple[float, float]) -> list[str]:
+def moves_to_goal(context: tuple[float, float], box=SUPPLEMENT_BOX) -> list[str]:
     """A safe route: through door 1, into the box, through door 2, to the goal."""
     first, second = (min(door_column(c), 39) for c in context)
+    (box_x, _), (box_top, box_bottom) = box["x"], box["y"]
     moves = horizontal(START[0], first) + ["up"] * 5  # row 35 → door 1 at row 30
-    moves += ["up"] * 5 + horizontal(first, 17) + ["up"]  # row 25 → (17, 24) in the box
-    moves += ["up"] * 5 + horizontal(17, second) + ["up"] * 9  # row 19 → door 2 at row 10
+    moves += ["up"] * (29 - box_bottom)  # to the row below the box
+    moves += horizontal(first, box_x) + ["up"]  # into the box's bottom row
+    moves += ["up"] * (box_bottom - box_top + 1)  # to the row above the box
+    moves += horizontal(box_x, second) + ["up"] * (box_top - 1 - 10)  # → door 2 at row 10
     moves += ["up"] + horizontal(second, GOAL[0]) + ["up"] * 4  # row 9 → goal (20, 5)
     return moves
 
@@ -44,20 +55,21 @@ def run(env: gymnasium.Env, moves: list[str]) -> list[tuple]:
     """Step through ``moves``; stop early when the episode ends. Returns each step's result."""
     results = []
     for move in moves:
-        result = env.step(TwoDoorEnv.action_for(move))
+        result = env.step(env.unwrapped.action_for(move))
         results.append(result)
         if result[2] or result[3]:
             break
     return results
 
 
+@pytest.mark.parametrize("layout", sorted(LAYOUTS))
 @pytest.mark.parametrize("context", CONTEXTS)
 def test_scripted_route_reaches_the_goal_with_rewards_1_2_3_4(
-    context: tuple[float, float],
+    context: tuple[float, float], layout: str
 ) -> None:
-    env = make_two_door(product=False)
+    env = make_two_door(product=False, **LAYOUTS[layout])
     env.reset(seed=0, options={"context": context})
-    moves = moves_to_goal(context)
+    moves = moves_to_goal(context, LAYOUTS[layout]["box"])
     results = run(env, moves)
 
     assert len(results) == len(moves)
@@ -76,7 +88,7 @@ def test_scripted_route_reaches_the_goal_with_rewards_1_2_3_4(
 
 
 def test_rewarded_steps_are_the_rm_transitions() -> None:
-    env = make_two_door()
+    env = make_two_door(**SUPPLEMENT)
     env.reset(seed=0, options={"context": (0.0, 0.0)})
     results = run(env, moves_to_goal((0.0, 0.0)))
     rewarded = {info["rm_transition"]: r for _, r, _, _, info in results if r != 0.0}
@@ -87,7 +99,7 @@ def test_rewarded_steps_are_the_rm_transitions() -> None:
 
 
 def test_walking_into_the_first_door_row_wall_sinks() -> None:
-    env = make_two_door()
+    env = make_two_door(**SUPPLEMENT)
     env.reset(seed=0, options={"context": (0.0, 0.0)})
     results = run(env, ["left"] * 10 + ["up"] * 5)
     assert len(results) == 15
@@ -99,14 +111,14 @@ def test_walking_into_the_first_door_row_wall_sinks() -> None:
 
 def test_door_edges_are_open_and_the_next_cell_is_wall() -> None:
     for offset, expected_state in ((2, 1), (-2, 1), (3, 5), (-3, 5)):
-        env = make_two_door()
+        env = make_two_door(**SUPPLEMENT)
         env.reset(seed=0, options={"context": (-2.0, 0.0)})  # door 1 centred at column 10
         results = run(env, horizontal(20, 10 + offset) + ["up"] * 5)
         assert results[-1][4]["rm_state"] == expected_state, offset
 
 
 def test_second_door_opening_without_the_key_sinks() -> None:
-    env = make_two_door()
+    env = make_two_door(**SUPPLEMENT)
     env.reset(seed=0, options={"context": (0.0, 0.0)})
     results = run(env, ["up"] * 25)  # straight up column 20 misses the box (columns 15..19)
     assert len(results) == 25
@@ -118,7 +130,7 @@ def test_second_door_opening_without_the_key_sinks() -> None:
 
 
 def test_second_door_wall_without_the_key_sinks() -> None:
-    env = make_two_door()
+    env = make_two_door(**SUPPLEMENT)
     env.reset(seed=0, options={"context": (0.0, 0.0)})
     results = run(env, ["up"] * 10 + ["right"] * 10 + ["up"] * 15)
     assert len(results) == 35
@@ -127,7 +139,7 @@ def test_second_door_wall_without_the_key_sinks() -> None:
 
 
 def test_first_door_wall_after_the_key_sinks() -> None:
-    env = make_two_door()
+    env = make_two_door(**SUPPLEMENT)
     env.reset(seed=0, options={"context": (0.0, 0.0)})
     results = run(env, ["up"] * 10 + ["left"] * 3 + ["up"] + ["down"] * 6)
     assert [info["rm_state"] for *_, info in results][-8:] == [1, 2, 2, 2, 2, 2, 2, 5]
@@ -135,7 +147,7 @@ def test_first_door_wall_after_the_key_sinks() -> None:
 
 
 def test_going_back_through_door_1_is_not_rewarded_again() -> None:
-    env = make_two_door()
+    env = make_two_door(**SUPPLEMENT)
     env.reset(seed=0, options={"context": (0.0, 0.0)})
     results = run(env, ["up"] * 5 + ["down", "down", "up", "up"])
     assert [r for _, r, *_ in results] == [0, 0, 0, 0, 1, 0, 0, 0, 0]
@@ -144,9 +156,9 @@ def test_going_back_through_door_1_is_not_rewarded_again() -> None:
 
 
 def test_safe_policy_is_truncated_at_exactly_4800_steps() -> None:
-    env = gymnasium.make(TWO_DOOR_ID)
+    env = gymnasium.make(TWO_DOOR_ID, **SUPPLEMENT)
     env.reset(seed=0, options={"context": (0.0, 0.0)})
-    down = TwoDoorEnv.action_for("down")
+    down = env.unwrapped.action_for("down")
     truncated_at = []
     for step in range(1, 4801):
         _, reward, terminated, truncated, info = env.step(down)
@@ -159,44 +171,93 @@ def test_safe_policy_is_truncated_at_exactly_4800_steps() -> None:
     assert env.unwrapped.position == (20, 39)
 
 
-def test_off_grid_moves_stay_put() -> None:
-    env = TwoDoorEnv()
+@pytest.mark.parametrize("layout", sorted(LAYOUTS))
+def test_off_grid_moves_stay_put(layout: str) -> None:
+    env = TwoDoorEnv(**LAYOUTS[layout])
     env.reset(seed=0, options={"context": (0.0, 0.0)})
     for _ in range(6):
-        env.step(TwoDoorEnv.action_for("down"))
+        env.step(env.action_for("down"))
     assert env.position == (20, 39)
     for _ in range(25):
-        env.step(TwoDoorEnv.action_for("left"))
+        env.step(env.action_for("left"))
     assert env.position == (0, 39)
     for _ in range(45):
-        env.step(TwoDoorEnv.action_for("up"))  # the bare labelled MDP lets walls be crossed
+        env.step(env.action_for("up"))  # the bare labelled MDP lets walls be crossed
     assert env.position == (0, 0)
     for _ in range(45):
-        env.step(TwoDoorEnv.action_for("right"))
+        env.step(env.action_for("right"))
     assert env.position == (39, 0)
 
 
-def test_action_bins() -> None:
-    bins = {-1.0: 0, -0.75: 0, -0.5: 1, -0.01: 1, 0.0: 2, 0.49: 2, 0.5: 3, 1.0: 3, 3.0: 3}
+def test_equal_action_bins() -> None:
+    env = TwoDoorEnv(**SUPPLEMENT)
+    bins = {-1.0: "up", -0.75: "up", -0.5: "down", -0.01: "down", 0.0: "left", 0.49: "left"}
+    bins.update({0.5: "right", 1.0: "right", 3.0: "right", -3.0: "up"})
     for value, move in bins.items():
-        assert TwoDoorEnv.move_index(np.array([value], dtype=np.float32)) == move, value
-    for index, move in enumerate(TwoDoorEnv.MOVES):
-        action = TwoDoorEnv.action_for(move)
+        assert env.MOVES[env.move_index(np.array([value], dtype=np.float32))] == move, value
+
+
+def test_published_action_map_rounds_three_a_half_to_even() -> None:
+    """By hand from the published env: u = (a + 1) / 2 is the published Box(0, 1) action,
+    act = round(3u) (Python's round), 0: y+1, 1: x+1, 2: y-1, 3: x-1."""
+    env = TwoDoorEnv(**PUBLISHED)
+    by_u = {
+        0.0: "down", 1 / 6: "down",  # 3u = 0.5 rounds to 0
+        0.17: "right", 0.3: "right", 0.49: "right",
+        0.5: "up",  # 3u = 1.5 rounds to 2 (half to even)
+        0.7: "up", 5 / 6: "up",  # 3u = 2.5 rounds to 2
+        0.84: "left", 1.0: "left",
+    }  # fmt: skip
+    for u, move in by_u.items():
+        a = np.array([2.0 * u - 1.0])
+        assert env.MOVES[env.move_index(a)] == move, u
+    # SAC's initial mean action, 0, heads for the doors; actions outside [-1, 1] clip.
+    assert env.MOVES[env.move_index(np.array([0.0], dtype=np.float32))] == "up"
+    assert env.MOVES[env.move_index(np.array([-5.0]))] == "down"
+    assert env.MOVES[env.move_index(np.array([5.0]))] == "left"
+
+
+@pytest.mark.parametrize("layout", sorted(LAYOUTS))
+def test_scripted_actions_make_their_moves(layout: str) -> None:
+    env = TwoDoorEnv(**LAYOUTS[layout])
+    for index, move in enumerate(env.MOVES):
+        action = env.action_for(move)
         assert action.shape == (1,) and action.dtype == np.float32
-        assert action in TwoDoorEnv().action_space
-        assert TwoDoorEnv.move_index(action) == index
-    assert TwoDoorEnv.MOVES == ("up", "down", "left", "right")
+        assert action in env.action_space
+        assert env.move_index(action) == index
+    assert env.MOVES == ("up", "down", "left", "right")
     with pytest.raises(ValueError, match="action"):
-        TwoDoorEnv.move_index(np.array([np.nan]))
+        env.move_index(np.array([np.nan]))
 
 
-def test_moves_go_in_their_directions() -> None:
-    env = TwoDoorEnv()
+@pytest.mark.parametrize("layout", sorted(LAYOUTS))
+def test_moves_go_in_their_directions(layout: str) -> None:
+    env = TwoDoorEnv(**LAYOUTS[layout])
     env.reset(seed=0, options={"context": (0.0, 0.0)})
     expected = {"up": (20, 34), "down": (20, 35), "left": (19, 35), "right": (20, 35)}
     for move, position in expected.items():
-        env.step(TwoDoorEnv.action_for(move))
+        env.step(env.action_for(move))
         assert env.position == position, move
+
+
+def test_published_moves_land_where_the_published_env_puts_them() -> None:
+    """Scripted published actions from the start (20, 35): each act's cell, by hand."""
+    env = TwoDoorEnv(**PUBLISHED)
+    env.reset(seed=0, options={"context": (0.0, 0.0)})
+    landing = []
+    for u in (0.0, 0.3, 0.5, 1.0, 0.5, 0.5):  # acts 0, 1, 2, 3, 2, 2
+        env.step(np.array([2.0 * u - 1.0], dtype=np.float32))
+        landing.append(env.position)
+    assert landing == [(20, 36), (21, 36), (21, 35), (20, 35), (20, 34), (20, 33)]
+
+
+def test_unknown_action_map_and_bad_boxes_are_refused() -> None:
+    with pytest.raises(ConfigError, match=r"^action_map: got 'diagonal'; allowed: equal_bins"):
+        TwoDoorEnv(action_map="diagonal")
+    for box in ({"x": [10, 15]}, {"x": [10, 15], "y": [5, 8]}, {"x": [15, 10], "y": [15, 20]},
+                {"x": [10, 40], "y": [15, 20]}, {"x": [10.5, 15], "y": [15, 20]}):  # fmt: skip
+        with pytest.raises(ConfigError, match=r"^box: got .*; allowed: \{x: \[first, last\]"):
+            TwoDoorEnv(box=box)
 
 
 def test_door_columns() -> None:
@@ -210,7 +271,7 @@ def test_door_columns() -> None:
 
 
 def test_labels_follow_the_geometry() -> None:
-    label = TwoDoorEnv.label
+    label = TwoDoorEnv(**SUPPLEMENT).label
     at = (20, 20)
     context = np.array([-4.0, 4.0])  # door 1 over columns 0..2, door 2 over columns 38..39
     assert label(at, 0, (0, 30), context) == frozenset({"door1"})
@@ -229,39 +290,52 @@ def test_labels_follow_the_geometry() -> None:
     assert label(at, 0, START, context) == frozenset()
 
 
-def test_labelling_function_is_pure() -> None:
-    assert isinstance(TwoDoorEnv.__dict__["label"], staticmethod)
+def test_published_box_is_six_by_six_at_columns_10_to_15_rows_15_to_20() -> None:
+    """By hand from the published env: chest context −2 → column round(2/8·40) = 10, chest
+    corners (10, 20) and (10 + 5, 20 − 5), a cell inside when 10 <= x <= 15, 15 <= y <= 20."""
+    label = TwoDoorEnv(**PUBLISHED).label
+    context = np.zeros(2)
+    inside = {(x, y) for x in range(40) for y in range(11, 30) if label((0, 0), 0, (x, y), context)}
+    assert inside == {(x, y) for x in range(10, 16) for y in range(15, 21)}
+    assert TwoDoorEnv().layout == TwoDoorEnv(**PUBLISHED).layout  # the env's default
+
+
+@pytest.mark.parametrize("layout", sorted(LAYOUTS))
+def test_labelling_function_is_pure(layout: str) -> None:
     arguments = ((20, 31), 0, (20, 30), np.array([0.0, 0.0]))
-    first = TwoDoorEnv.label(*arguments)
-    env = TwoDoorEnv()
+    label = TwoDoorEnv(**LAYOUTS[layout]).label
+    first = label(*arguments)
+    env = TwoDoorEnv(**LAYOUTS[layout])
     env.reset(seed=3, options={"context": (-4.0, -4.0)})
-    env.step(TwoDoorEnv.action_for("left"))
+    env.step(env.action_for("left"))
     assert env.label(*arguments) == first == frozenset({"door1"})
-    assert TwoDoorEnv.label(*arguments) == first
-    assert TwoDoorEnv.label((0, 0), 3, (20, 30), np.array([0.0, 0.0])) == first
-    assert TwoDoorEnv.label(arguments[0], 0, (20, 30), np.array([-4.0, 0.0])) == {"wall"}
+    assert label(*arguments) == first
+    assert label((0, 0), 3, (20, 30), np.array([0.0, 0.0])) == first
+    assert label(arguments[0], 0, (20, 30), np.array([-4.0, 0.0])) == {"wall"}
     np.testing.assert_array_equal(arguments[3], [0.0, 0.0])
+    with pytest.raises(AttributeError):
+        env.layout.box_x = range(0, 1)
 
 
 def test_step_info_carries_the_labels_of_the_labelling_function() -> None:
-    env = TwoDoorEnv()
+    env = TwoDoorEnv(**SUPPLEMENT)
     env.reset(seed=0, options={"context": (0.0, 0.0)})
     for _ in range(4):
-        *_, info = env.step(TwoDoorEnv.action_for("up"))
+        *_, info = env.step(env.action_for("up"))
         assert info["labels"] == frozenset()
-    observation, reward, terminated, truncated, info = env.step(TwoDoorEnv.action_for("up"))
+    observation, reward, terminated, truncated, info = env.step(env.action_for("up"))
     assert info == {"labels": frozenset({"door1"})}
     assert (reward, terminated, truncated) == (0.0, False, False)
 
 
 def test_observation_is_scaled_position_then_context() -> None:
-    env = TwoDoorEnv()
+    env = TwoDoorEnv(**SUPPLEMENT)
     observation, info = env.reset(seed=0, options={"context": (-2.0, 3.0)})
     assert info == {}
     assert observation.dtype == np.float32 and observation.shape == (4,)
     np.testing.assert_allclose(observation, [20 / 39 * 8 - 4, 35 / 39 * 8 - 4, -2.0, 3.0], 1e-6)
     for _ in range(25):
-        observation, *_ = env.step(TwoDoorEnv.action_for("left"))
+        observation, *_ = env.step(env.action_for("left"))
     np.testing.assert_allclose(observation[:2], [-4.0, 35 / 39 * 8 - 4], 1e-6)
     assert observation in env.observation_space
     np.testing.assert_array_equal(env.context, [-2.0, 3.0])
@@ -269,7 +343,7 @@ def test_observation_is_scaled_position_then_context() -> None:
 
 
 def test_product_observation_inserts_one_hot_rm_state() -> None:
-    env = make_two_door(product=True)
+    env = make_two_door(product=True, **SUPPLEMENT)
     assert env.observation_space.shape == (10,)
     np.testing.assert_array_equal(env.observation_space.low, [-4, -4] + [0] * 6 + [-4, -4])
     np.testing.assert_array_equal(env.observation_space.high, [4, 4] + [1] * 6 + [4, 4])
@@ -286,14 +360,14 @@ def test_product_observation_inserts_one_hot_rm_state() -> None:
 
 
 def test_plain_made_env_keeps_the_base_observation() -> None:
-    env = gymnasium.make(TWO_DOOR_ID)
+    env = gymnasium.make(TWO_DOOR_ID, **SUPPLEMENT)
     observation, _ = env.reset(seed=0, options={"context": (0.5, 0.5)})
     assert observation.shape == (4,)
     np.testing.assert_array_equal(observation[-2:], [0.5, 0.5])
 
 
 def test_context_is_drawn_from_the_seed_when_not_given() -> None:
-    env = TwoDoorEnv()
+    env = TwoDoorEnv(**SUPPLEMENT)
     contexts = []
     for seed in (0, 0, 1):
         observation, _ = env.reset(seed=seed)
@@ -311,18 +385,18 @@ def test_context_is_drawn_from_the_seed_when_not_given() -> None:
     [(0.0, 0.0, 0.0), (1.0,), [[0.0, 0.0]], (np.nan, 0.0), (0.0, np.inf), (4.5, 0.0), (0, -4.01)],
 )
 def test_bad_context_raises(context: object) -> None:
-    env = TwoDoorEnv()
+    env = TwoDoorEnv(**SUPPLEMENT)
     with pytest.raises(ValueError, match=r"^options\['context'\]: got .*; allowed: shape \(2,\)"):
         env.reset(seed=0, options={"context": context})
 
 
 def test_non_numeric_context_raises() -> None:
     with pytest.raises(ValueError, match=r"^options\['context'\]: got 'left'; allowed"):
-        TwoDoorEnv().reset(options={"context": "left"})
+        TwoDoorEnv(**SUPPLEMENT).reset(options={"context": "left"})
 
 
 def test_env_exposes_machine_mapping_and_spaces() -> None:
-    env = TwoDoorEnv()
+    env = TwoDoorEnv(**SUPPLEMENT)
     assert env.reward_machine is TWO_DOOR_MACHINE
     assert env.context_mapping is TWO_DOOR_MAPPING
     assert env.context_space == gymnasium.spaces.Box(-4, 4, (2,), np.float32)
@@ -380,7 +454,7 @@ def cell_pixel(frame: np.ndarray, x: int, y: int) -> tuple[int, ...]:
 
 
 def test_rgb_array_render() -> None:
-    env = gymnasium.make(TWO_DOOR_ID, render_mode="rgb_array")
+    env = gymnasium.make(TWO_DOOR_ID, render_mode="rgb_array", **SUPPLEMENT)
     env.reset(seed=0, options={"context": (-2.0, 3.0)})
     run(env, ["up", "up", "left"])
     frame = env.render()
@@ -402,7 +476,7 @@ def test_rgb_array_render() -> None:
 
 
 def test_render_without_mode_returns_none() -> None:
-    env = TwoDoorEnv()
+    env = TwoDoorEnv(**SUPPLEMENT)
     env.reset(seed=0)
     with pytest.warns(UserWarning, match="render_mode"):
         assert env.render() is None

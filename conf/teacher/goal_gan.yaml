@@ -21,10 +21,10 @@ teacher:
   learning_rate: 1.0e-3           # RMSprop, both networks
   batch_size: 64
   pretrain_samples: 1000
-  # Our choice (not in the papers): a share of the pretraining goals drawn uniformly over the
-  # context space, so the first generator has support everywhere; the rest come from the
-  # case's initial distribution, as in the published runs.
-  pretrain_uniform_share: 0.1
+  # The share of the pretraining goals drawn uniformly over the context space, the rest from the
+  # case's initial distribution: 1.0 in the published runs (protocol=published), 0.1 ours for
+  # protocol=paper (the supplement is silent).
+  pretrain_uniform_share: ${protocol.goal_gan.pretrain_uniform_share}
   pretrain_iterations: 500        # GAN iterations of the pretraining
   train_iterations: 250           # GAN iterations of each refit
   # c of the least-squares GAN: 0 in Florensa et al. (a = -1, b = 1, c = 0, after Mao et al.);

@@ -9,3 +9,4 @@ env:
 teacher:
   estimator: episode
   zeta: ${case.self_paced.zeta.intermediate_sprl}
+  alpha_performance: ${protocol.self_paced.alpha_performance.episode}  # clip: max(0, ·); abs: |·|

@@ -13,3 +13,4 @@ env:
 teacher:
   estimator: rm_published
   zeta: ${case.self_paced.zeta.rm_sprl}
+  alpha_performance: ${protocol.self_paced.alpha_performance.rm}  # clip: max(0, ·); abs: |·|

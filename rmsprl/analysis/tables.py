@@ -25,9 +25,14 @@ SELF_PACED = {"rm_sprl": "RM-guided SPRL", "intermediate_sprl": "Intermediate SP
 
 
 def load(case: str, teacher: str = "rm_sprl") -> DictConfig:
-    """The composed config of one (case, method) with the paper's budget."""
+    """The composed config of one (case, method) with the paper's budget and protocol.
+
+    The tables are the supplement's, so they are rendered from ``protocol=paper``; where the
+    published code differs (README, "Two protocols") the default protocol runs other values.
+    """
+    overrides = [f"case={case}", f"teacher={teacher}", "budget=paper", "protocol=paper"]
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
-        return compose("config", overrides=[f"case={case}", f"teacher={teacher}", "budget=paper"])
+        return compose("config", overrides=overrides)
 
 
 def _diagonal(matrix: Any) -> list[float]:

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import operator
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium
@@ -10,21 +13,20 @@ import numpy as np
 from gymnasium import spaces
 
 from rmsprl.envs.contexts import context_from_options
+from rmsprl.errors import ConfigError
 from rmsprl.reward_machines import ContextMapping, RewardMachine, RewardMachineWrapper
 
 GRID_SIZE = 40
 START = (20, 35)
 GOAL = (20, 5)
-BOX_X = range(15, 20)
-BOX_Y = range(20, 25)
 FIRST_DOOR_ROW = 30
 SECOND_DOOR_ROW = 10
 DOOR_HALF_WIDTH = 2
 CONTEXT_LOW = -4.0
 CONTEXT_HIGH = 4.0
 
-# Each move as (dx, dy), in the order of the four action bins; y counts rows from the top.
-MOVE_DELTAS = ((0, -1), (0, 1), (-1, 0), (1, 0))
+# Each move as (dx, dy); y counts rows from the top, so "up" heads for the doors and the goal.
+MOVE_DELTAS = {"up": (0, -1), "down": (0, 1), "left": (-1, 0), "right": (1, 0)}
 
 # The door rows, the box rows and the goal row are disjoint, so a step has at most one label.
 NO_LABELS: frozenset[str] = frozenset()
@@ -104,13 +106,123 @@ def in_opening(x: int, centre: int) -> bool:
     return abs(x - centre) <= DOOR_HALF_WIDTH
 
 
+def _action_value(action: Any) -> float:
+    value = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
+    if math.isnan(value):
+        raise ValueError("action: got NaN; expected a value in [-1, 1]")
+    return min(max(value, -1.0), 1.0)
+
+
+class ActionMap:
+    """How SAC's 1-D action in [-1, 1] picks one of the four moves (values outside clip)."""
+
+    def move(self, action: Any) -> str:
+        """The move (a key of ``MOVE_DELTAS``) that ``action`` makes."""
+        raise NotImplementedError
+
+    def action_for(self, move: str) -> np.ndarray:
+        """An action that makes ``move``, well inside its interval (for scripted episodes)."""
+        raise NotImplementedError
+
+
+class EqualBins(ActionMap):
+    """The supplement's map: four equal bins of [-1, 1], for up, down, left, right."""
+
+    MOVES = ("up", "down", "left", "right")
+
+    def move(self, action: Any) -> str:
+        return self.MOVES[min(int((_action_value(action) + 1.0) * 2.0), 3)]
+
+    def action_for(self, move: str) -> np.ndarray:
+        return np.array([-0.75 + 0.5 * self.MOVES.index(move)], dtype=np.float32)
+
+
+class RoundedActions(ActionMap):
+    """The published env's map: ``round(3·u)`` of ``u = (a + 1) / 2`` ∈ [0, 1].
+
+    The published action space is the box [0, 1], which SB3 reaches through the same affine
+    map from SAC's [-1, 1]; Python's ``round`` rounds halves to even, so the moves' intervals of
+    ``u`` are [0, 1/6], (1/6, 1/2), [1/2, 5/6], (5/6, 1] for away from the doors (down), right,
+    toward them (up), left. SAC's initial mean action, 0, is u = 1/2: toward the first door.
+    """
+
+    MOVES = ("down", "right", "up", "left")
+    _CENTRES = (-5.0 / 6.0, -1.0 / 3.0, 1.0 / 3.0, 5.0 / 6.0)
+
+    def move(self, action: Any) -> str:
+        return self.MOVES[round(3.0 * (_action_value(action) + 1.0) / 2.0)]
+
+    def action_for(self, move: str) -> np.ndarray:
+        return np.array([self._CENTRES[self.MOVES.index(move)]], dtype=np.float32)
+
+
+# env.action_map: the published code's map (protocol=published) and the supplement's.
+ACTION_MAPS: dict[str, ActionMap] = {"rounded": RoundedActions(), "equal_bins": EqualBins()}
+
+# env.box: the cells of the box, both ends inclusive, as the published env (chest context −2:
+# columns 10..15, rows 15..20) and the supplement (5 × 5, top-left corner (15, 20)) place it.
+PUBLISHED_BOX = {"x": (10, 15), "y": (15, 20)}
+SUPPLEMENT_BOX = {"x": (15, 19), "y": (20, 24)}
+
+
+@dataclass(frozen=True)
+class TwoDoorLayout:
+    """Where the box lies: the one part of the grid's geometry an env config chooses.
+
+    Its :meth:`label` is the labelling function L_c(s, a, s'), a pure function of its
+    arguments given the layout, which is fixed when the env is built.
+    """
+
+    box_x: range
+    box_y: range
+
+    @classmethod
+    def from_box(cls, box: Mapping[str, Sequence[int]]) -> TwoDoorLayout:
+        """From ``{"x": [first, last], "y": [first, last]}`` (cells, both ends inclusive).
+
+        The box must lie on the grid strictly between the two door rows (so off the start and
+        the goal), so that a step has at most one label.
+        """
+        allowed = (
+            "allowed: {x: [first, last], y: [first, last]}, integer cells with first <= last, "
+            f"on the {GRID_SIZE}x{GRID_SIZE} grid, rows strictly between the door rows "
+            f"{SECOND_DOOR_ROW} and {FIRST_DOOR_ROW}"
+        )
+        try:
+            (x0, x1), (y0, y1) = box["x"], box["y"]
+            cells = [operator.index(v) for v in (x0, x1, y0, y1)]
+        except (KeyError, TypeError, ValueError):
+            raise ConfigError("box", f"got {box!r}; {allowed}") from None
+        x0, x1, y0, y1 = cells
+        if not (0 <= x0 <= x1 < GRID_SIZE and SECOND_DOOR_ROW < y0 <= y1 < FIRST_DOOR_ROW):
+            raise ConfigError("box", f"got {{'x': [{x0}, {x1}], 'y': [{y0}, {y1}]}}; {allowed}")
+        return cls(range(x0, x1 + 1), range(y0, y1 + 1))
+
+    def label(
+        self, state: tuple[int, int], action: int, next_state: tuple[int, int], context: np.ndarray
+    ) -> frozenset[str]:
+        """The propositions that hold on this step; only ``next_state`` and the context matter."""
+        x, y = next_state
+        if y == FIRST_DOOR_ROW:
+            return DOOR1 if in_opening(x, door_column(context[0])) else WALL
+        if y == SECOND_DOOR_ROW:
+            return DOOR2 if in_opening(x, door_column(context[1])) else WALL
+        if x in self.box_x and y in self.box_y:
+            return BOX
+        if next_state == GOAL:
+            return GOAL_REACHED
+        return NO_LABELS
+
+
 class TwoDoorEnv(gymnasium.Env):
     """The labelled contextual MDP of Case 1, without the reward machine.
 
     Reward is 0 every step and the env never terminates by itself: the reward machine gives the
     rewards and ends episodes (walls and the door rows are only labelled here), and the step cap
-    is the TimeLimit of the registration. The action is a 1-D box split into four equal bins,
-    in the order of ``MOVES``, because SAC needs a continuous action.
+    is the TimeLimit of the registration. The action is a 1-D box in [-1, 1] because SAC needs
+    a continuous action; ``action_map`` (a key of :data:`ACTION_MAPS`) turns it into one of
+    ``MOVES``, and ``box`` places the box (:meth:`TwoDoorLayout.from_box`). The defaults are
+    the published env's (``protocol=published``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -118,13 +230,24 @@ class TwoDoorEnv(gymnasium.Env):
     reward_machine = TWO_DOOR_MACHINE
     context_mapping = TWO_DOOR_MAPPING
 
-    def __init__(self, render_mode: str | None = None) -> None:
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        action_map: str = "rounded",
+        box: Mapping[str, Sequence[int]] = PUBLISHED_BOX,
+    ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode: got {render_mode!r}; allowed: None, "
                 + ", ".join(map(repr, self.metadata["render_modes"]))
             )
+        if action_map not in ACTION_MAPS:
+            raise ConfigError(
+                "action_map", f"got {action_map!r}; allowed: {', '.join(sorted(ACTION_MAPS))}"
+            )
         self.render_mode = render_mode
+        self.action_map = ACTION_MAPS[action_map]
+        self.layout = TwoDoorLayout.from_box(box)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self.observation_space = spaces.Box(CONTEXT_LOW, CONTEXT_HIGH, shape=(4,), dtype=np.float32)
         self.context_space = spaces.Box(CONTEXT_LOW, CONTEXT_HIGH, shape=(2,), dtype=np.float32)
@@ -133,38 +256,18 @@ class TwoDoorEnv(gymnasium.Env):
         self._observation_template = np.zeros(4, dtype=np.float32)
         self._background: np.ndarray | None = None
 
-    @staticmethod
-    def action_for(move: str) -> np.ndarray:
-        """The centre of the action bin of ``move`` (one of ``MOVES``), for scripted episodes."""
-        index = TwoDoorEnv.MOVES.index(move)
-        return np.array([-0.75 + 0.5 * index], dtype=np.float32)
+    def action_for(self, move: str) -> np.ndarray:
+        """An action that makes ``move`` (one of ``MOVES``) under this env's action map."""
+        return self.action_map.action_for(move)
 
-    @staticmethod
-    def move_index(action: Any) -> int:
-        """The move (index into ``MOVES``) of a 1-D box action; values outside [-1, 1] clip."""
-        value = float(action[0])
-        if math.isnan(value):
-            raise ValueError("action: got NaN; expected a value in [-1, 1]")
-        return min(max(int((value + 1.0) * 2.0), 0), 3)
+    def move_index(self, action: Any) -> int:
+        """The move (index into ``MOVES``) that ``action`` makes; values outside [-1, 1] clip."""
+        return self.MOVES.index(self.action_map.move(action))
 
-    @staticmethod
-    def label(
-        state: tuple[int, int], action: int, next_state: tuple[int, int], context: np.ndarray
-    ) -> frozenset[str]:
-        """The labelling function L_c(s, a, s'): the propositions that hold on this step.
-
-        A pure function of its arguments; here only ``next_state`` and the context matter.
-        """
-        x, y = next_state
-        if y == FIRST_DOOR_ROW:
-            return DOOR1 if in_opening(x, door_column(context[0])) else WALL
-        if y == SECOND_DOOR_ROW:
-            return DOOR2 if in_opening(x, door_column(context[1])) else WALL
-        if x in BOX_X and y in BOX_Y:
-            return BOX
-        if next_state == GOAL:
-            return GOAL_REACHED
-        return NO_LABELS
+    @property
+    def label(self) -> Callable[..., frozenset[str]]:
+        """The labelling function L_c(s, a, s') of this env's layout (a pure function)."""
+        return self.layout.label
 
     def _context_from(self, options: dict[str, Any] | None) -> np.ndarray:
         return context_from_options(
@@ -186,7 +289,7 @@ class TwoDoorEnv(gymnasium.Env):
         """Move one cell (staying put at the grid's edge) and emit the step's labels."""
         move = self.move_index(action)
         x, y = self.position
-        dx, dy = MOVE_DELTAS[move]
+        dx, dy = MOVE_DELTAS[self.MOVES[move]]
         next_x, next_y = x + dx, y + dy
         if not (0 <= next_x < GRID_SIZE and 0 <= next_y < GRID_SIZE):
             next_x, next_y = x, y
@@ -222,7 +325,8 @@ class TwoDoorEnv(gymnasium.Env):
             opening = np.abs(columns - door_column(self.context[coordinate])) <= DOOR_HALF_WIDTH
             cells[row, opening] = COLOURS["door"]
             cells[row, ~opening] = COLOURS["wall"]
-        cells[BOX_Y.start : BOX_Y.stop, BOX_X.start : BOX_X.stop] = COLOURS["box"]
+        box_x, box_y = self.layout.box_x, self.layout.box_y
+        cells[box_y.start : box_y.stop, box_x.start : box_x.stop] = COLOURS["box"]
         cells[START[1], START[0]] = COLOURS["start"]
         cells[GOAL[1], GOAL[0]] = COLOURS["goal"]
         frame = np.repeat(np.repeat(cells, CELL_PIXELS, axis=0), CELL_PIXELS, axis=1)
@@ -242,8 +346,12 @@ class TwoDoorEnv(gymnasium.Env):
         frame[top : top + size, left : left + size] = colour
 
 
-def make_two_door(product: bool = False, render_mode: str | None = None) -> gymnasium.Env:
+def make_two_door(
+    product: bool = False,
+    render_mode: str | None = None,
+    action_map: str = "rounded",
+    box: Mapping[str, Sequence[int]] = PUBLISHED_BOX,
+) -> gymnasium.Env:
     """The two-door env with its reward machine; ``product=True`` gives the product MDP."""
-    return RewardMachineWrapper(
-        TwoDoorEnv(render_mode=render_mode), TWO_DOOR_MACHINE, product=product
-    )
+    env = TwoDoorEnv(render_mode=render_mode, action_map=action_map, box=box)
+    return RewardMachineWrapper(env, TWO_DOOR_MACHINE, product=product)

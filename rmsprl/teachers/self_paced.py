@@ -8,6 +8,11 @@ where Ĵ is one of the return estimators in :data:`ESTIMATORS`: the episode-leve
 sampled return (SPDL, Intermediate SPRL) or the reward-machine-decomposed one, which weights
 each RM transition's reward only on the context coordinates F(q, q') it depends on (RM-guided
 SPRL). Unlike the published implementation, the RM-decomposed weights stay differentiable.
+
+The mean stays inside the context box and the Cholesky diagonal at σ_LB or above by
+construction. The options that tell the published code from the supplement's text (α's
+numerator and bound, K_α's count, the trust region's direction, the first update's episodes)
+are the teacher's arguments; ``conf/protocol/`` sets them.
 """
 
 from __future__ import annotations
@@ -21,8 +26,14 @@ import numpy as np
 import torch
 from scipy.optimize import BFGS, NonlinearConstraint, minimize
 
-from rmsprl.distributions import GaussianContextDistribution, kl_divergence, log_prob, marginal
-from rmsprl.episodes import Episode, EpisodeBatch
+from rmsprl.distributions import (
+    GaussianContextDistribution,
+    kl_divergence,
+    log_box_probability,
+    log_prob,
+    marginal,
+)
+from rmsprl.episodes import Episode, EpisodeBatch, episode_from_state, episode_state
 from rmsprl.errors import ConfigError
 from rmsprl.reward_machines import ContextMapping
 from rmsprl.teachers.base import Teacher, distribution_metrics
@@ -36,22 +47,65 @@ _KL_FLOOR = 1e-8
 _MAX_CONDITION = 1e10
 
 
+class ImportanceWeights:
+    """log ρ_F(c_F | ν) − log ρ_F(c_F | ν_{k-1}) for the contexts of one iteration, per set F.
+
+    ``box`` (low, high) makes the densities those of the Gaussian truncated to the context
+    bounds, which is how contexts are drawn (rejection sampling): each marginal's density is
+    divided by the probability of the box under it (:func:`log_box_probability`). Exact when
+    the covariance is diagonal; with correlations, the normaliser is the product of the
+    per-coordinate ones. ``box=None`` gives the untruncated Gaussian's ratios (as published).
+    """
+
+    def __init__(
+        self,
+        contexts: np.ndarray,
+        old: GaussianContextDistribution,
+        box: tuple[np.ndarray, np.ndarray] | None,
+    ) -> None:
+        self._contexts = torch.as_tensor(contexts, dtype=torch.float64)
+        self._old = old.tensors()
+        self._box = None if box is None else tuple(torch.as_tensor(b) for b in box)
+        self._old_log_density: dict[tuple[int, ...], Tensor] = {}
+
+    def _log_density(self, mean: Tensor, chol: Tensor, subset: tuple[int, ...]) -> Tensor:
+        idx = list(subset)
+        marginal_mean, marginal_chol = marginal(mean, chol, subset)
+        log_density = log_prob(self._contexts[:, idx], marginal_mean, marginal_chol)
+        if self._box is not None:
+            low, high = (b[idx] for b in self._box)
+            log_density = log_density - log_box_probability(marginal_mean, marginal_chol, low, high)
+        return log_density
+
+    def log_ratio(self, mean: Tensor, chol: Tensor, subset: tuple[int, ...]) -> Tensor:
+        """Per context: log of the weight on the coordinates ``subset`` (non-empty)."""
+        if subset not in self._old_log_density:
+            self._old_log_density[subset] = self._log_density(*self._old, subset).detach()
+        return self._log_density(mean, chol, subset) - self._old_log_density[subset]
+
+
 def episode_return_estimate(
-    batch: EpisodeBatch, old: GaussianContextDistribution, mapping: ContextMapping
+    batch: EpisodeBatch,
+    old: GaussianContextDistribution,
+    mapping: ContextMapping,
+    box: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> ReturnEstimate:
     """Ĵ(ν) = (1/N) Σ_i ρ(c_i|ν)/ρ(c_i|ν_{k-1}) · R_i, as a function of (mean, Cholesky)."""
-    contexts = torch.as_tensor(batch.contexts)
+    weights = ImportanceWeights(batch.contexts, old, box)
     returns = torch.as_tensor(batch.returns)
-    old_log_prob = log_prob(contexts, *old.tensors())
+    every = tuple(range(batch.contexts.shape[1]))
 
     def estimate(mean: Tensor, chol: Tensor) -> Tensor:
-        return torch.mean(torch.exp(log_prob(contexts, mean, chol) - old_log_prob) * returns)
+        return torch.mean(torch.exp(weights.log_ratio(mean, chol, every)) * returns)
 
     return estimate
 
 
 def rm_return_estimate(
-    batch: EpisodeBatch, old: GaussianContextDistribution, mapping: ContextMapping
+    batch: EpisodeBatch,
+    old: GaussianContextDistribution,
+    mapping: ContextMapping,
+    box: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> ReturnEstimate:
     """Ĵ_RM(ν): each RM transition's discounted reward weighted on its marginal ρ_F only.
 
@@ -66,7 +120,7 @@ def rm_return_estimate(
         dtype=np.float64,
     )
     returns_by_subset = batch.transition_returns @ membership  # (N, n_subsets)
-    old_mean, old_chol = old.tensors()
+    weights = ImportanceWeights(batch.contexts, old, box)
     constant = torch.tensor(0.0, dtype=torch.float64)
     terms = []
     for j, subset in enumerate(subsets):
@@ -74,22 +128,22 @@ def rm_return_estimate(
         if not subset:
             constant = constant + returns.mean()
             continue
-        contexts = torch.as_tensor(batch.contexts[:, list(subset)])
-        old_log_prob = log_prob(contexts, *marginal(old_mean, old_chol, subset))
-        terms.append((subset, contexts, old_log_prob, returns))
+        terms.append((tuple(subset), returns))
 
     def estimate(mean: Tensor, chol: Tensor) -> Tensor:
         total = constant
-        for subset, contexts, old_log_prob, returns in terms:
-            weights = torch.exp(log_prob(contexts, *marginal(mean, chol, subset)) - old_log_prob)
-            total = total + torch.mean(weights * returns)
+        for subset, returns in terms:
+            total = total + torch.mean(torch.exp(weights.log_ratio(mean, chol, subset)) * returns)
         return total
 
     return estimate
 
 
 def rm_published_return_estimate(
-    batch: EpisodeBatch, old: GaussianContextDistribution, mapping: ContextMapping
+    batch: EpisodeBatch,
+    old: GaussianContextDistribution,
+    mapping: ContextMapping,
+    box: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> ReturnEstimate:
     """Ĵ_RM as the published implementation optimised it: its value, but no gradient.
 
@@ -97,7 +151,7 @@ def rm_published_return_estimate(
     contributed nothing to the gradient and the curriculum only followed −α·KL(ρ ‖ φ). Kept
     to reproduce that behaviour (``teacher=rm_sprl_published``), not as a method to use.
     """
-    estimate = rm_return_estimate(batch, old, mapping)
+    estimate = rm_return_estimate(batch, old, mapping, box)
 
     def constant_in_the_optimisation(mean: Tensor, chol: Tensor) -> Tensor:
         return estimate(mean.detach(), chol.detach())
@@ -110,6 +164,26 @@ ESTIMATORS: dict[str, Callable[..., ReturnEstimate]] = {
     "rm": rm_return_estimate,
     "rm_published": rm_published_return_estimate,
 }
+
+# teacher.alpha_performance: how the iteration's mean discounted return enters α_k.
+ALPHA_PERFORMANCE: dict[str, Callable[[float], float]] = {
+    "clip": lambda mean: max(0.0, mean),  # the supplement; the published RM-guided teacher
+    "abs": abs,  # the published SPDL / Intermediate SPRL teacher (self_paced_teacher.py)
+}
+# teacher.alpha_offset: the last update (1-based) with α = 0 is K_α ("after_k_alpha", the
+# supplement) or K_α − 1 ("at_k_alpha", the published alpha function's `iteration < offset`).
+ALPHA_OFFSETS: dict[str, int] = {"after_k_alpha": 0, "at_k_alpha": -1}
+# teacher.trust_region_kl: which way the trust region's KL runs, KL(ρ_new ‖ ρ_old) (the
+# supplement) or KL(ρ_old ‖ ρ_new) (the published teachers' old_kl_con).
+TRUST_REGION_KL = ("new_old", "old_new")
+# teacher.warmup_episodes: what happens to the episodes of the first K_OFFSET iterations.
+#   drop: nothing; the first update, at iteration K_OFFSET + 1, sees that iteration's episodes
+#   keep: held; the first update, at the end of iteration K_OFFSET, sees every episode finished
+#         since the start (the published wrapper's buffer, read and emptied at each update)
+WARMUP_EPISODES = ("drop", "keep")
+# teacher.importance_weights: the densities in the importance weights, of the Gaussian truncated
+# to the context bounds (how contexts are drawn) or of the untruncated one (as published).
+IMPORTANCE_WEIGHTS = ("truncated", "gaussian")
 
 
 def pack(distribution: GaussianContextDistribution) -> np.ndarray:
@@ -133,6 +207,48 @@ def unpack(x: Tensor, dim: int) -> tuple[Tensor, Tensor]:
     if len(rows):
         chol = chol.index_put((torch.as_tensor(rows), torch.as_tensor(cols)), x[2 * dim :])
     return mean, chol
+
+
+def optimisation_scale(distribution: GaussianContextDistribution) -> np.ndarray:
+    """Per packed parameter, the unit the optimiser moves it in (see :func:`pack`).
+
+    The mean in the distribution's standard deviations, the log-diagonal as it is, each
+    strictly-lower entry of the Cholesky factor in the standard deviation of its row.
+    """
+    dim = distribution.dim
+    rows, _ = np.tril_indices(dim, -1)
+    std = distribution.std
+    return np.concatenate([std, np.ones(dim), std[rows]])
+
+
+def improving_step(
+    loss: _Differentiable,
+    trust: _Differentiable,
+    x0: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    scale: np.ndarray,
+    epsilon: float,
+    tolerance: float,
+) -> np.ndarray | None:
+    """A feasible point that lowers ``loss`` by more than ``tolerance``, if steepest descent
+    finds one: along the gradient (in the optimiser's units, without the parts that leave the
+    bounds), from the trust region's edge back towards ``x0``. None when it finds none.
+    """
+    grad = loss.grad(x0) * scale
+    blocked = ((x0 <= lower) & (grad > 0)) | ((x0 >= upper) & (grad < 0))
+    direction = -np.where(blocked, 0.0, grad) * scale
+    if not np.any(direction):
+        return None
+    length = 1.0
+    while trust.value(x0 + length * direction) <= epsilon and length < 1e12:
+        length *= 2.0
+    for _ in range(60):
+        point = np.clip(x0 + length * direction, lower, upper)
+        if trust.value(point) <= epsilon and loss.value(point) < loss.value(x0) - tolerance:
+            return point
+        length *= 0.5
+    return None
 
 
 def to_distribution(x: np.ndarray, dim: int) -> GaussianContextDistribution:
@@ -186,14 +302,26 @@ class SelfPacedTeacher(Teacher):
         target: φ (sampling truncates it to the context bounds; the KL ignores the truncation).
         estimator: key of :data:`ESTIMATORS` — ``episode`` (Ĵ), ``rm`` (Ĵ_RM) or
             ``rm_published`` (Ĵ_RM without its gradient, as published).
-        epsilon: trust region, KL(ρ_new ‖ ρ_old) ≤ ε.
+        epsilon: trust region, KL(ρ_new ‖ ρ_old) ≤ ε (or KL(ρ_old ‖ ρ_new), ``trust_region_kl``).
         zeta: ζ, the KL-penalty proportion in α_k.
-        k_alpha: α_k = 0 for the first K_α updates.
+        k_alpha: α_k = 0 for the first K_α updates (K_α − 1 with ``alpha_offset=at_k_alpha``).
         k_offset: the first K_OFFSET iterations make no update (the value function warms up).
-        sigma_lb: σ_LB, per-coordinate std floor, enforced while KL(ρ ‖ φ) > ``kl_lb``.
+        sigma_lb: σ_LB, a floor on each diagonal entry of the Cholesky factor (so on each
+            coordinate's std), enforced while KL(ρ ‖ φ) > ``kl_lb``.
         kl_lb: D_KL-LB.
         gamma: the learner's discount, for α_k's numerator γ · mean_i R_i.
         optimizer: ``scipy.optimize.minimize`` method and options.
+        alpha_performance: key of :data:`ALPHA_PERFORMANCE`, how the mean return enters α_k.
+        alpha_discount: whether α_k's numerator is γ · mean_i R_i (the supplement) or mean_i R_i.
+        alpha_max: an upper bound on α_k (the published 1e5), or None.
+        alpha_offset: key of :data:`ALPHA_OFFSETS`.
+        trust_region_kl: one of :data:`TRUST_REGION_KL`.
+        warmup_episodes: one of :data:`WARMUP_EPISODES`.
+        importance_weights: one of :data:`IMPORTANCE_WEIGHTS`.
+
+    The mean is kept inside the context bounds and the Cholesky diagonal at or above σ_LB by
+    bounds on the optimisation variables, so both hold by construction; every update reports
+    its step, ``update_kl`` = KL(ρ_new ‖ ρ_old).
     """
 
     def __init__(
@@ -210,19 +338,39 @@ class SelfPacedTeacher(Teacher):
         kl_lb: float,
         gamma: float,
         optimizer: dict[str, Any],
+        alpha_performance: str = "clip",
+        alpha_discount: bool = True,
+        alpha_max: float | None = None,
+        alpha_offset: str = "after_k_alpha",
+        trust_region_kl: str = "new_old",
+        warmup_episodes: str = "drop",
+        importance_weights: str = "truncated",
         **runtime: Any,
     ) -> None:
         super().__init__(**runtime)
         self._check_in_bounds("initial", initial)
         self._check_in_bounds("target", target)
-        if estimator not in ESTIMATORS:
-            raise ConfigError("estimator", f"got {estimator!r}; allowed: {sorted(ESTIMATORS)}")
+        for field, value, allowed in (
+            ("estimator", estimator, ESTIMATORS),
+            ("alpha_performance", alpha_performance, ALPHA_PERFORMANCE),
+            ("alpha_offset", alpha_offset, ALPHA_OFFSETS),
+            ("trust_region_kl", trust_region_kl, TRUST_REGION_KL),
+            ("warmup_episodes", warmup_episodes, WARMUP_EPISODES),
+            ("importance_weights", importance_weights, IMPORTANCE_WEIGHTS),
+        ):
+            if value not in allowed:
+                raise ConfigError(field, f"got {value!r}; allowed: {', '.join(sorted(allowed))}")
         _require(epsilon > 0, "epsilon", f"must be > 0, got {epsilon}")
         _require(zeta >= 0, "zeta", f"must be >= 0, got {zeta}")
         _require(_is_count(k_alpha), "k_alpha", f"must be an integer >= 0, got {k_alpha}")
         _require(_is_count(k_offset), "k_offset", f"must be an integer >= 0, got {k_offset}")
         _require(kl_lb >= 0, "kl_lb", f"must be >= 0, got {kl_lb}")
         _require(0 < gamma <= 1, "gamma", f"must be in (0, 1], got {gamma}")
+        _require(
+            alpha_max is None or alpha_max > 0,
+            "alpha_max",
+            f"must be > 0 or null, got {alpha_max}",
+        )
         sigma_lb = np.asarray(sigma_lb, dtype=np.float64)
         _require(
             sigma_lb.shape == (self.context_dim,) and bool(np.all(sigma_lb >= 0)),
@@ -242,10 +390,18 @@ class SelfPacedTeacher(Teacher):
         self.gamma = float(gamma)
         self.method = optimizer.get("method", "trust-constr")
         self.optimizer_options = dict(optimizer.get("options", {}))
+        self.alpha_performance = alpha_performance
+        self.alpha_discount = bool(alpha_discount)
+        self.alpha_max = None if alpha_max is None else float(alpha_max)
+        self.alpha_offset = alpha_offset
+        self.trust_region_kl = trust_region_kl
+        self.warmup_episodes = warmup_episodes
+        self.importance_weights = importance_weights
         self.iteration = 0
         self.n_updates = 0
         self.failed_updates = 0
         self.skipped_updates = 0
+        self.held: list[Episode] = []  # warmup_episodes=keep: the episodes before the first update
 
     def sample(self) -> np.ndarray:
         return self.distribution.sample(self.rng, 1, self.low, self.high)[0]
@@ -253,19 +409,38 @@ class SelfPacedTeacher(Teacher):
     def metrics(self) -> dict[str, float]:
         return distribution_metrics(self.distribution, self.target)
 
+    def extra_metric_names(self) -> list[str]:
+        return ["update_kl"]
+
     def alpha(self, batch: EpisodeBatch) -> float:
-        """α_k: 0 for the first K_α updates, then ζ · max(0, γ · mean_i R_i) / KL(ρ ‖ φ)."""
-        if self.n_updates <= self.k_alpha:
+        """α_k: 0 for the first K_α updates, then ζ · max(0, γ · mean_i R_i) / KL(ρ ‖ φ).
+
+        ``alpha_offset``, ``alpha_performance``, ``alpha_discount`` and ``alpha_max`` choose
+        the published variants (α from the K_α-th update, |·|, no γ, α ≤ 1e5).
+        """
+        if self.n_updates <= self.k_alpha + ALPHA_OFFSETS[self.alpha_offset]:
             return 0.0
         kl = self.distribution.kl(self.target)
-        performance = max(0.0, self.gamma * float(np.mean(batch.returns)))
+        mean_return = float(np.mean(batch.returns))
+        if self.alpha_discount:
+            mean_return *= self.gamma
+        performance = ALPHA_PERFORMANCE[self.alpha_performance](mean_return)
         # At the target the KL is 0 up to rounding; the floor keeps α finite there.
-        return self.zeta * performance / max(kl, _KL_FLOOR)
+        alpha = self.zeta * performance / max(kl, _KL_FLOOR)
+        return alpha if self.alpha_max is None else min(alpha, self.alpha_max)
+
+    def _first_update(self) -> int:
+        """The iteration of the first update (1-based)."""
+        return max(self.k_offset, 1) if self.warmup_episodes == "keep" else self.k_offset + 1
 
     def update(self, episodes: Sequence[Episode]) -> dict[str, float]:
         self.iteration += 1
-        if self.iteration <= self.k_offset:
+        if self.iteration < self._first_update():
+            if self.warmup_episodes == "keep":
+                self.held.extend(episodes)
             return {}
+        if self.held:
+            episodes, self.held = [*self.held, *episodes], []
         batch = EpisodeBatch.from_episodes(
             episodes, self.context_dim, len(self.mapping.machine.rm_transitions)
         )
@@ -279,23 +454,25 @@ class SelfPacedTeacher(Teacher):
         if reason is not None:
             self.skipped_updates += 1
             log.warning("teacher update skipped at iteration %d: %s", self.iteration, reason)
-            return self._report(update_ok=0.0, alpha=float("nan"))
+            return self._report(update_ok=0.0, alpha=float("nan"), step=float("nan"))
         self.n_updates += 1
         alpha = self.alpha(batch)
+        old = self.distribution
         new, reason = self._optimise(batch, alpha)
         if new is None:
             self.failed_updates += 1
             log.warning(
                 "teacher update %d failed, keeping the old distribution: %s", self.n_updates, reason
             )
-            return self._report(update_ok=0.0, alpha=alpha)
+            return self._report(update_ok=0.0, alpha=alpha, step=0.0)
         self.distribution = new
-        return self._report(update_ok=1.0, alpha=alpha)
+        return self._report(update_ok=1.0, alpha=alpha, step=new.kl(old))
 
-    def _report(self, update_ok: float, alpha: float) -> dict[str, float]:
+    def _report(self, update_ok: float, alpha: float, step: float) -> dict[str, float]:
         return {
             "update_ok": update_ok,
             "alpha": alpha,
+            "update_kl": step,
             "failed_updates": float(self.failed_updates),
             "skipped_updates": float(self.skipped_updates),
         }
@@ -308,7 +485,8 @@ class SelfPacedTeacher(Teacher):
         ``old`` is the distribution the batch's contexts were drawn from (the current one).
         """
         old = self.distribution if old is None else old
-        estimate = ESTIMATORS[self.estimator](batch, old, self.mapping)
+        box = (self.low, self.high) if self.importance_weights == "truncated" else None
+        estimate = ESTIMATORS[self.estimator](batch, old, self.mapping, box)
         target = self.target.tensors()
 
         def objective(mean: Tensor, chol: Tensor) -> Tensor:
@@ -316,57 +494,92 @@ class SelfPacedTeacher(Teacher):
 
         return objective
 
+    def bounds(self, floor_active: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds on the packed parameters: the mean in the context box, log L_ii ≥ log σ_LB.
+
+        The floor is on the Cholesky diagonal, as the published teachers keep it; a
+        coordinate's std, the norm of its row of L, is then at least σ_LB too.
+        """
+        dim = self.context_dim
+        lower = np.full(dim * (dim + 3) // 2, -np.inf)
+        upper = np.full_like(lower, np.inf)
+        lower[:dim], upper[:dim] = self.low, self.high
+        if floor_active:
+            with np.errstate(divide="ignore"):
+                lower[dim : 2 * dim] = np.log(self.sigma_lb)
+        return lower, upper
+
     def _optimise(
         self, batch: EpisodeBatch, alpha: float
     ) -> tuple[GaussianContextDistribution | None, str]:
-        """Solve one update; ``(None, reason)`` when it fails or does not improve."""
+        """Solve one update; ``(None, reason)`` when it fails, stalls or does not improve.
+
+        trust-constr maximises the objective under the trust region; its result is then
+        clipped into :meth:`bounds` and, if outside the trust region, moved back along the
+        segment from the start, which satisfies both: the accepted point is feasible by
+        construction. (Bounds inside trust-constr are barrier terms: starting on the floor, or
+        with the mean on the box's edge, its iterates are pushed off them or stall at the
+        start.) An update that takes no step although the optimiser found a better point
+        within the bounds has stalled, and is reported as failed.
+        """
         dim = self.context_dim
-        floor_active = self.distribution.kl(self.target) > self.kl_lb
-        start = (
-            self.distribution.with_std_floor(self.sigma_lb) if floor_active else self.distribution
-        )
+        lower, upper = self.bounds(floor_active=self.distribution.kl(self.target) > self.kl_lb)
+        x0 = np.clip(pack(self.distribution), lower, upper)
+        start = to_distribution(x0, dim)
         objective = self.objective(batch, alpha)
         loss = _Differentiable(lambda m, c: -objective(m, c), dim)
-        start_tensors = start.tensors()
-        trust = _Differentiable(lambda m, c: kl_divergence(m, c, *start_tensors), dim)
-        std = _Differentiable(lambda m, c: torch.sqrt((c * c).sum(1)), dim)
-        constraints = [
-            NonlinearConstraint(trust.value, -np.inf, self.epsilon, jac=trust.grad, hess=BFGS())
-        ]
-        if floor_active:
-            constraints.append(
-                NonlinearConstraint(std.value, self.sigma_lb, np.inf, jac=std.grad, hess=BFGS())
-            )
-        x0 = pack(start)
+        start_mean, start_chol = start.tensors()
+        if self.trust_region_kl == "new_old":
+            trust = _Differentiable(lambda m, c: kl_divergence(m, c, start_mean, start_chol), dim)
+        else:
+            trust = _Differentiable(lambda m, c: kl_divergence(start_mean, start_chol, m, c), dim)
+        # The optimiser works in units of the start's spread (y = (x - x0) / scale): a mean
+        # moves in standard deviations, an off-diagonal entry relative to its row. Near σ_LB a
+        # mean step of 1e-3 is already at the trust region's edge, and trust-constr's
+        # quasi-Newton steps, which start from unit curvature, shrink to nothing in raw units.
+        scale = optimisation_scale(start)
+
+        def unscaled(y: np.ndarray) -> np.ndarray:
+            return x0 + scale * y
+
+        def loss_y(y: np.ndarray) -> tuple[float, np.ndarray]:
+            value, grad = loss.value_and_grad(unscaled(y))
+            return value, grad * scale
+
+        constraint = NonlinearConstraint(
+            lambda y: trust.value(unscaled(y)),
+            -np.inf,
+            self.epsilon,
+            jac=lambda y: trust.grad(unscaled(y)) * scale,
+            hess=BFGS(),
+        )
         try:
             with warnings.catch_warnings():
                 # trust-constr's BFGS warns when a step leaves the gradient unchanged (a flat Ĵ).
                 warnings.filterwarnings("ignore", "delta_grad == 0.0", UserWarning)
                 result = minimize(
-                    loss.value_and_grad,
-                    x0,
+                    loss_y,
+                    np.zeros_like(x0),
                     jac=True,
                     method=self.method,
-                    constraints=constraints,
+                    constraints=[constraint],
                     options=self.optimizer_options,
                 )
-            x = np.asarray(result.x, dtype=np.float64)
+            found = unscaled(np.asarray(result.x, dtype=np.float64))
         except (ValueError, np.linalg.LinAlgError, RuntimeError) as err:
             return None, f"optimiser raised {type(err).__name__}: {err}"
-        if not np.all(np.isfinite(x)):
+        if not np.all(np.isfinite(found)):
             return None, f"optimiser returned non-finite parameters ({result.message})"
-
-        def feasible(point: np.ndarray) -> bool:
-            ok = trust.value(point) <= self.epsilon
-            return bool(ok and (not floor_active or np.all(std.value(point) >= self.sigma_lb)))
-
-        if not feasible(x):
+        x = np.clip(found, lower, upper)
+        if trust.value(x) > self.epsilon:
             # trust-constr may end marginally outside the trust region: step back along the
-            # segment to the start point until the constraints hold exactly.
+            # segment to the start (KL 0) until the KL is within ε. The bounds are a box that
+            # holds both ends, so they hold on the whole segment.
             lo, hi = 0.0, 1.0
-            for _ in range(40):
+            for _ in range(60):
                 mid = 0.5 * (lo + hi)
-                lo, hi = (mid, hi) if feasible(x0 + mid * (x - x0)) else (lo, mid)
+                inside = trust.value(x0 + mid * (x - x0)) <= self.epsilon
+                lo, hi = (mid, hi) if inside else (lo, mid)
             x = x0 + lo * (x - x0)
         # Rounding in α · KL grows with α, so the tolerance does too.
         tolerance = 1e-9 * (1.0 + abs(loss.value(x0)) + alpha)
@@ -375,6 +588,14 @@ class SelfPacedTeacher(Teacher):
                 f"objective got worse ({-loss.value(x0):.6g} -> {-loss.value(x):.6g}; "
                 f"{result.message})"
             )
+        if loss.value(x) >= loss.value(x0) - tolerance:
+            probe = improving_step(loss, trust, x0, lower, upper, scale, self.epsilon, tolerance)
+            if probe is not None:
+                return None, (
+                    f"stalled: the update improves the objective by less than {tolerance:.3g}, "
+                    f"but a step along its gradient gains {loss.value(x0) - loss.value(probe):.3g}"
+                    f" ({result.message})"
+                )
         try:
             new = to_distribution(x, dim)
         except ConfigError as err:
@@ -392,6 +613,7 @@ class SelfPacedTeacher(Teacher):
             "n_updates": self.n_updates,
             "failed_updates": self.failed_updates,
             "skipped_updates": self.skipped_updates,
+            "held": [episode_state(e) for e in self.held],
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -401,6 +623,7 @@ class SelfPacedTeacher(Teacher):
         self.n_updates = int(state["n_updates"])
         self.failed_updates = int(state["failed_updates"])
         self.skipped_updates = int(state["skipped_updates"])
+        self.held = [episode_from_state(e) for e in state.get("held", [])]
 
 
 def _require(condition: bool, field: str, message: str) -> None:
