@@ -76,14 +76,25 @@ def play(teacher: GoalGANTeacher, episodes: int, seed: int = 100) -> list[np.nda
     return contexts
 
 
+def test_pretraining_concentrates_the_goals_on_the_initial_distribution():
+    """The pretraining set has about 3 % of its goals in the band (1 % of the initial
+    distribution's, 19.6 % of the uniform tenth's). A GAN does not fit it on every seed: measured
+    on seeds 0..4, 30 %, 1.8 %, 41 %, 0.15 % and 0.1 % of the generated goals fall in the band,
+    so the median over seeds is what is asserted, against uniform sampling's 19.6 %."""
+    shares = [in_band(make_teacher(seed=seed).generate(2000)) for seed in range(5)]
+    assert np.median(shares) < 0.1, shares
+
+
 def test_goals_concentrate_in_the_intermediate_difficulty_band():
     teacher = make_teacher()
     before = in_band(teacher.generate(2000))
     play(teacher, 300)  # three refits
     assert teacher.n_fits == 3
     after = in_band(teacher.generate(2000))
-    assert before < 0.15
-    assert after >= 0.5, after  # about 0.75 measured; uniform sampling gives 0.196
+    # Measured on seeds 0..5: from 0.1-41 % in the band after pretraining to 56-97 % after the
+    # refits; uniform sampling gives 19.6 %.
+    assert after >= 0.5, after
+    assert after >= before + 0.25, (before, after)
     # What the learner is handed includes δ_NOISE and replays of mastered goals (30 %).
     assert in_band(np.array(teacher._recent)) >= 0.25
     # The replay buffer holds mastered goals: all well inside the band's inner edge, r < 2.5.
