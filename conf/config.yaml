@@ -11,6 +11,8 @@ defaults:
   - optional protocol_case: ${protocol}_${case}
   - _self_
   - budget: quick
+  # Hydra's logging without its log file: the app opens rmsprl.log once a start is accepted.
+  - override hydra/job_logging: console
 
 seed: 1
 torch_threads: 1  # two threads stall badly on small shared machines
@@ -32,6 +34,9 @@ evaluation:
   deterministic: false
 
 hydra:
+  # Hydra's per-run metadata (.hydra/) is written by the app once a start is accepted
+  # (rmsprl/hydra_run.py), so that a refused start leaves an existing run directory as it was.
+  output_subdir: null
   callbacks:
     output_directory_check:
       _target_: rmsprl.hydra_callbacks.OutputDirectoryCheck

@@ -8,26 +8,29 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import functools
 import json
 import logging
 import os
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import hydra
 import torch
+from hydra._internal.utils import run_and_report
 from hydra.core.hydra_config import HydraConfig
+from hydra.errors import MissingConfigException
 from hydra.types import RunMode
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from rmsprl import schema
+from rmsprl import atomic, hydra_run, run_directory, schema, targets
 from rmsprl.checkpoint import CheckpointError
 from rmsprl.episodes import CurriculumWrapper
-from rmsprl.errors import ConfigError, RunError, config_section
+from rmsprl.errors import ConfigError, RunError, config_section, field_as_written
 from rmsprl.provenance import git_commit
+from rmsprl.run_directory import FINISHED, StartPlan
 from rmsprl.runner import CurriculumRunner
 
 log = logging.getLogger("rmsprl")
@@ -39,8 +42,12 @@ OmegaConf.register_new_resolver(
 
 
 def build_runner(cfg: DictConfig, output_dir: str | Path) -> CurriculumRunner:
-    """Build every object of a run from its config; raises :class:`ConfigError` on bad input."""
+    """Build every object of a run from its config; raises :class:`ConfigError` on bad input.
+
+    Nothing is written to ``output_dir``.
+    """
     with config_section(""):
+        targets.check_config(cfg)
         schema.validate(cfg)
     seed = cfg.seed
     torch.set_num_threads(cfg.torch_threads)
@@ -77,51 +84,7 @@ def build_runner(cfg: DictConfig, output_dir: str | Path) -> CurriculumRunner:
             train_env=train_env,
             evaluator=evaluator,
             output_dir=output_dir,
-        )
-
-
-# Keys that may change between a run and its resumption without changing its results.
-VOLATILE_KEYS = ("runner.progress_bar",)
-
-
-def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
-    if isinstance(node, dict):
-        out: dict[str, Any] = {}
-        for key, value in node.items():
-            out.update(_flat(value, f"{prefix}{key}."))
-        return out
-    return {prefix[:-1]: node}
-
-
-def _comparable(container: Any) -> dict[str, Any]:
-    return {k: v for k, v in _flat(container).items() if k not in VOLATILE_KEYS}
-
-
-def check_same_run(cfg: DictConfig, output_dir: Path) -> None:
-    """Refuse to resume, in ``output_dir``, a run that was started with another config.
-
-    The first start writes ``run_config.yaml``; later starts in the same directory must
-    compose to the same values (but for :data:`VOLATILE_KEYS`).
-    """
-    container = OmegaConf.to_container(cfg, resolve=True)
-    saved_path = output_dir / "run_config.yaml"
-    if not saved_path.exists():
-        tmp = saved_path.with_name(".run_config.yaml.tmp")
-        tmp.write_text(OmegaConf.to_yaml(container))
-        os.replace(tmp, saved_path)
-        # The code that started the run, for the reports made from it (rmsprl.analysis).
-        (output_dir / PROVENANCE_FILE).write_text(json.dumps({"commit": git_commit()}) + "\n")
-        return
-    current = _comparable(container)
-    saved = _comparable(OmegaConf.to_container(OmegaConf.load(saved_path)))
-    differing = sorted(k for k in current.keys() | saved.keys() if current.get(k) != saved.get(k))
-    if differing:
-        key = differing[0]
-        raise ConfigError(
-            "hydra.run.dir",
-            f"{output_dir} holds a run started with another config ({key}: {saved.get(key)!r} "
-            f"there, {current.get(key)!r} here; {len(differing)} keys differ); choose another "
-            "hydra.run.dir, or delete that directory to start over",
+            run_config=OmegaConf.to_container(cfg, resolve=True),
         )
 
 
@@ -150,17 +113,35 @@ PROVENANCE_FILE = "provenance.json"
 FAILURE_FILE = "failure.json"
 
 
-def run(cfg: DictConfig, output_dir: Path) -> float:
-    """Build and run (or resume, or find finished) one run; return its final evaluation return.
+def check(cfg: DictConfig, output_dir: Path) -> tuple[CurriculumRunner, StartPlan]:
+    """Every check of a start, the config's and the run directory's; nothing is written.
+
+    Raises :class:`RunFailed` (exit code 2) with one line naming the field as the user wrote
+    it, or what in the run directory stops the start.
+    """
+    try:
+        runner = build_runner(cfg, output_dir)
+        return runner, runner.plan()
+    except CheckpointError as err:
+        raise RunFailed(2, f"cannot resume: {err}") from None
+    except ConfigError as err:
+        raise RunFailed(
+            2, f"invalid config: {field_as_written(cfg, err.field)}: {err.message}"
+        ) from None
+
+
+def run(cfg: DictConfig, output_dir: Path, runner: CurriculumRunner, plan: StartPlan) -> float:
+    """Run (or resume, or find finished) one accepted run; return its final evaluation return.
 
     The return value is what a sweeper that optimises (Optuna) records for the job.
     """
     choices = HydraConfig.get().runtime.choices
-    try:
-        runner = build_runner(cfg, output_dir)
-        check_same_run(cfg, output_dir)
-    except ConfigError as err:
-        raise RunFailed(2, f"invalid config: {err}") from None
+    if plan.kind != FINISHED:
+        hydra_run.write_metadata(output_dir, cfg)
+        if not (output_dir / PROVENANCE_FILE).exists():
+            # The code that started the run, for the reports made from it (rmsprl.analysis).
+            provenance = json.dumps({"commit": git_commit()}) + "\n"
+            atomic.write_text(output_dir / PROVENANCE_FILE, provenance)
     log.info(
         "case %s | teacher %s | %s MDP | seed %s | %d iterations x %d steps -> %s",
         choices.get("case"),
@@ -172,9 +153,7 @@ def run(cfg: DictConfig, output_dir: Path) -> float:
         output_dir,
     )
     try:
-        rows = runner.run()
-    except CheckpointError as err:
-        raise RunFailed(2, f"cannot resume: {err}") from None
+        rows = runner.run(plan)
     except RunError as err:
         raise RunFailed(3, f"run stopped: {err}") from None
     return float(rows[-1].get("eval_return", float("nan"))) if rows else float("nan")
@@ -182,7 +161,8 @@ def run(cfg: DictConfig, output_dir: Path) -> float:
 
 def _record_failure(output_dir: Path, code: int, error: str) -> None:
     with contextlib.suppress(OSError):  # an unwritable directory is already the error reported
-        (output_dir / FAILURE_FILE).write_text(json.dumps({"exit_code": code, "error": error}))
+        record = json.dumps({"exit_code": code, "error": error})
+        atomic.write_text(output_dir / FAILURE_FILE, record)
 
 
 @contextlib.contextmanager
@@ -211,21 +191,78 @@ def main(cfg: DictConfig) -> float:
         return _main(cfg, output_dir)
 
 
+def _stop(err: RunFailed) -> None:
+    log.error("%s", err)
+    if HydraConfig.get().mode == RunMode.MULTIRUN:
+        raise err  # the launcher records this job as failed and goes on with the others
+    sys.exit(err.code)
+
+
 def _main(cfg: DictConfig, output_dir: Path) -> float:
+    try:
+        runner, plan = check(cfg, output_dir)
+    except RunFailed as err:
+        # Refused: a directory that holds a run stays exactly as it was. One that holds none
+        # (a sweep's new job) records the failure, for the reports.
+        if not run_directory.holds_a_run(output_dir):
+            with contextlib.suppress(OSError):
+                hydra_run.write_metadata(output_dir, cfg)
+            _record_failure(output_dir, err.code, str(err))
+        _stop(err)
     with contextlib.suppress(OSError):
         (output_dir / FAILURE_FILE).unlink(missing_ok=True)  # this attempt's outcome replaces it
+    with hydra_run.log_file(output_dir):
+        try:
+            return run(cfg, output_dir, runner, plan)
+        except RunFailed as err:
+            _record_failure(output_dir, err.code, str(err))
+            _stop(err)
+        except Exception as err:
+            _record_failure(output_dir, 1, f"{type(err).__name__}: {err}")
+            raise
+    raise AssertionError("unreachable")  # _stop exits or raises
+
+
+def _unknown_option(err: MissingConfigException) -> str:
+    """One line for ``case=nonexistent``: the group as the user wrote it and its options."""
+    missing = err.missing_cfg_file or ""
+    if err.options is None or "/" not in missing:  # the primary config (--config-name)
+        return f"--config-name: no config {missing!r} in the config search path"
+    group, option = missing.rsplit("/", 1)
+    return f"{group}: no option {option!r}; allowed: {', '.join(sorted(err.options))}"
+
+
+def cli() -> None:
+    """``python -m rmsprl``: the Hydra app, with the allow-list on every ``_target_`` Hydra
+    resolves, and an unknown config group option in the app's one-line form (exit code 2).
+
+    Hydra prints a composition error over several lines and exits 1 itself; told
+    ``HYDRA_FULL_ERROR``, it raises the error instead, which is caught here. Any other error is
+    handed back to Hydra's own report.
+    """
+    targets.guard_hydra()
+    user_setting = os.environ.get("HYDRA_FULL_ERROR")
+    os.environ["HYDRA_FULL_ERROR"] = "1"
     try:
-        return run(cfg, output_dir)
-    except RunFailed as err:
-        log.error("%s", err)
-        _record_failure(output_dir, err.code, str(err))
-        if HydraConfig.get().mode == RunMode.MULTIRUN:
-            raise  # the launcher records this job as failed and goes on with the others
-        sys.exit(err.code)
+        main()
+    except MissingConfigException as err:
+        print(f"rmsprl: invalid config: {_unknown_option(err)}", file=sys.stderr)
+        sys.exit(2)
     except Exception as err:
-        _record_failure(output_dir, 1, f"{type(err).__name__}: {err}")
-        raise
+        if user_setting is not None:
+            raise
+        os.environ.pop("HYDRA_FULL_ERROR")
+        run_and_report(functools.partial(_raise, err))
+    finally:
+        if user_setting is None:
+            os.environ.pop("HYDRA_FULL_ERROR", None)
+        else:
+            os.environ["HYDRA_FULL_ERROR"] = user_setting
+
+
+def _raise(err: Exception) -> None:
+    raise err
 
 
 if __name__ == "__main__":
-    main()
+    cli()

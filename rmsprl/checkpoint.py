@@ -1,27 +1,40 @@
 """Checkpoints written at iteration boundaries: everything needed to continue a run exactly.
 
 A checkpoint is a directory ``checkpoints/iteration_<k>/`` holding the learner (SB3's zip:
-networks, optimisers, counters, the last observation), its replay buffer, and ``state.pkl``:
-the training env chain as it stands mid-episode, the teacher's state, the global torch and
-NumPy generators, and the metrics rows so far. It is written under a temporary name and
-renamed when complete, so a run killed at any moment leaves its last complete checkpoint
-intact; only the newest ``keep`` are kept.
+networks, optimisers, counters, the last observation), its replay buffer, ``state.pkl`` (the
+training env chain as it stands mid-episode, the teacher's state, the global torch and NumPy
+generators, and the metrics rows so far) and ``manifest.json``: the iteration, the config the
+run was made with, and the size and sha256 of each of the other files. Every file is fsynced,
+the directory is written under a temporary name (``.incomplete-iteration_<k>``), renamed when
+complete, and the parent directory fsynced, so a run killed at any moment leaves its last
+complete checkpoint intact; only the newest ``keep`` are kept.
+
+The manifest is plain JSON and is checked before anything is unpickled: a checkpoint whose
+files were swapped (from another iteration or another run), truncated or replaced is refused in
+one line instead of loaded. It does not make a checkpoint from someone else safe to load: the
+pickles in it run code when loaded (README, "Running other people's files").
 """
 
 from __future__ import annotations
 
+import json
 import os
 import pickle
 import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rmsprl import atomic
 from rmsprl.errors import ConfigError
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 _PREFIX = "iteration_"
+LEARNER_FILE = "learner.zip"
+REPLAY_BUFFER_FILE = "replay_buffer.pkl"
+STATE_FILE = "state.pkl"
+MANIFEST_FILE = "manifest.json"
+DATA_FILES = (LEARNER_FILE, REPLAY_BUFFER_FILE, STATE_FILE)
 _DELETE_HINT = "delete this checkpoint directory to resume from the one before"
 
 
@@ -39,15 +52,19 @@ class Checkpoint:
 
     @property
     def learner_path(self) -> Path:
-        return self.path / "learner.zip"
+        return self.path / LEARNER_FILE
 
     @property
     def replay_buffer_path(self) -> Path:
-        return self.path / "replay_buffer.pkl"
+        return self.path / REPLAY_BUFFER_FILE
 
 
 def checkpoint_root(run_dir: Path) -> Path:
     return Path(run_dir) / "checkpoints"
+
+
+def _complete(root: Path) -> list[Path]:
+    return sorted(p for p in root.iterdir() if p.is_dir() and p.name.startswith(_PREFIX))
 
 
 def latest_checkpoint(run_dir: Path) -> Path | None:
@@ -55,55 +72,107 @@ def latest_checkpoint(run_dir: Path) -> Path | None:
     root = checkpoint_root(run_dir)
     if not root.is_dir():
         return None
-    complete = sorted(p for p in root.iterdir() if p.is_dir() and p.name.startswith(_PREFIX))
+    complete = _complete(root)
     return complete[-1] if complete else None
 
 
 def write_checkpoint(
-    run_dir: Path, iteration: int, learner: Any, state: dict[str, Any], keep: int = 2
+    run_dir: Path,
+    iteration: int,
+    learner: Any,
+    state: dict[str, Any],
+    config: dict[str, Any],
+    keep: int = 2,
 ) -> Path:
-    """Write one checkpoint atomically and prune all but the newest ``keep``."""
+    """Write one checkpoint atomically and durably, then prune all but the newest ``keep``."""
     root = checkpoint_root(run_dir)
     root.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=".incomplete-", dir=root))
-    try:
-        learner.save(tmp / "learner.zip")
-        learner.save_replay_buffer(tmp / "replay_buffer.pkl")
-        with (tmp / "state.pkl").open("wb") as f:
+    final = root / f"{_PREFIX}{iteration:06d}"
+    with atomic.replacing(final) as tmp:
+        tmp.mkdir()
+        learner.save(tmp / LEARNER_FILE)
+        learner.save_replay_buffer(tmp / REPLAY_BUFFER_FILE)
+        with (tmp / STATE_FILE).open("wb") as f:
             pickle.dump({"version": FORMAT_VERSION, "iteration": iteration, **state}, f)
+        files = {}
+        for name in DATA_FILES:
+            atomic.fsync_path(tmp / name)
+            files[name] = atomic.file_record(tmp / name)
+        manifest = {
+            "version": FORMAT_VERSION,
+            "iteration": iteration,
+            "config": config,
+            "files": files,
+        }
+        with (tmp / MANIFEST_FILE).open("w") as f:
+            json.dump(manifest, f, indent=1)
             f.flush()
             os.fsync(f.fileno())
-        final = root / f"{_PREFIX}{iteration:06d}"
-        if final.exists():
-            shutil.rmtree(final)
-        os.replace(tmp, final)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    complete = sorted(p for p in root.iterdir() if p.is_dir() and p.name.startswith(_PREFIX))
-    for old in complete[:-keep]:
+    for old in _complete(root)[:-keep]:
         shutil.rmtree(old, ignore_errors=True)
     return final
 
 
-def read_checkpoint(path: Path) -> Checkpoint:
-    """Read ``state.pkl`` of a checkpoint; raise :class:`CheckpointError` naming what is wrong."""
-    for name in ("learner.zip", "replay_buffer.pkl", "state.pkl"):
-        if not (path / name).is_file():
-            raise CheckpointError(
-                str(path),
-                f"{name} is missing; delete this checkpoint to resume from the one before",
-            )
-    try:
-        with (path / "state.pkl").open("rb") as f:
-            state = pickle.load(f)
-    except Exception as err:  # a truncated or foreign file: any unpickling error
+def read_manifest(path: Path) -> dict[str, Any]:
+    """The manifest of the checkpoint at ``path`` (JSON only: nothing is unpickled)."""
+    manifest_path = path / MANIFEST_FILE
+    if not manifest_path.is_file():
         raise CheckpointError(
-            str(path / "state.pkl"),
-            f"unreadable ({type(err).__name__}: {err}); {_DELETE_HINT}",
-        ) from None
-    if not isinstance(state, dict) or state.get("version") != FORMAT_VERSION:
-        raise CheckpointError(
-            str(path / "state.pkl"), f"not a version-{FORMAT_VERSION} rmsprl checkpoint"
+            str(path),
+            f"has no {MANIFEST_FILE} (an incomplete checkpoint, or one written by an rmsprl "
+            f"before checkpoint format {FORMAT_VERSION}); {_DELETE_HINT}",
         )
-    return Checkpoint(path, int(state["iteration"]), state)
+    try:
+        manifest = json.loads(manifest_path.read_text())
+    except (OSError, ValueError) as err:
+        raise CheckpointError(
+            str(manifest_path), f"unreadable ({type(err).__name__}: {err}); {_DELETE_HINT}"
+        ) from None
+    expected = int(path.name.removeprefix(_PREFIX)) if path.name.startswith(_PREFIX) else None
+    if (
+        not isinstance(manifest, dict)
+        or manifest.get("version") != FORMAT_VERSION
+        or not isinstance(manifest.get("files"), dict)
+        or not isinstance(manifest.get("config"), dict)
+        or set(manifest["files"]) != set(DATA_FILES)
+    ):
+        raise CheckpointError(
+            str(manifest_path), f"not a version-{FORMAT_VERSION} rmsprl manifest; {_DELETE_HINT}"
+        )
+    if manifest.get("iteration") != expected:
+        raise CheckpointError(
+            str(manifest_path),
+            f"is the manifest of iteration {manifest.get('iteration')!r}, in the directory of "
+            f"iteration {expected}; {_DELETE_HINT}",
+        )
+    return manifest
+
+
+def read_checkpoint(path: Path) -> Checkpoint:
+    """Check a checkpoint's files against its manifest, then read ``state.pkl``.
+
+    Raises :class:`CheckpointError` naming the first file that is missing, of another size or
+    of another content than the manifest records.
+    """
+    manifest = read_manifest(path)
+    for name in DATA_FILES:
+        problem = atomic.mismatch(path / name, manifest["files"][name])
+        if problem is not None:
+            raise CheckpointError(str(path / name), f"unreadable: {problem}; {_DELETE_HINT}")
+    try:
+        with (path / STATE_FILE).open("rb") as f:
+            state = pickle.load(f)
+    except Exception as err:  # cannot happen to a file that matches its hash, but for a bug
+        raise CheckpointError(
+            str(path / STATE_FILE), f"unreadable ({type(err).__name__}: {err}); {_DELETE_HINT}"
+        ) from None
+    if (
+        not isinstance(state, dict)
+        or state.get("version") != FORMAT_VERSION
+        or state.get("iteration") != manifest["iteration"]
+    ):
+        raise CheckpointError(
+            str(path / STATE_FILE),
+            f"not the version-{FORMAT_VERSION} state of iteration {manifest['iteration']}",
+        )
+    return Checkpoint(path, manifest["iteration"], state)

@@ -7,6 +7,7 @@ import re
 from collections.abc import Iterator
 
 from hydra.errors import HydraException, InstantiationException
+from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 
@@ -46,6 +47,34 @@ def config_section(name: str) -> Iterator[None]:
         raise ConfigError(where, str(err).splitlines()[0]) from None
     except (HydraException, OmegaConfBaseException) as err:
         raise ConfigError(name, str(err).splitlines()[0]) from None
+
+
+# A value that is another key's value: ``${case.gamma}`` (not a resolver, not relative).
+_INTERPOLATION = re.compile(r"\$\{([A-Za-z_][\w.]*)\}")
+
+
+def field_as_written(cfg: DictConfig, field: str) -> str:
+    """``field`` named where its value was written: ``teacher.gamma`` holds ``${case.gamma}``
+    in the composed config, so a bad γ is ``case.gamma``, the key the user set.
+
+    Each part of ``field`` that is an interpolation of another key is replaced by that key,
+    until none is; parts that are not keys of ``cfg`` (``covariance[0]``, a path) stay.
+    """
+    raw = OmegaConf.to_container(cfg, resolve=False)
+    parts = field.split(".")
+    for _ in range(32):  # interpolation chains are short; a cycle ends here
+        node: object = raw
+        for i, part in enumerate(parts):
+            if not isinstance(node, dict) or part not in node:
+                return ".".join(parts)
+            node = node[part]
+            match = _INTERPOLATION.fullmatch(node) if isinstance(node, str) else None
+            if match:
+                parts = [*match.group(1).split("."), *parts[i + 1 :]]
+                break
+        else:
+            return ".".join(parts)
+    return ".".join(parts)
 
 
 class RunError(RuntimeError):

@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 
+from rmsprl import limits
 from rmsprl.distributions import GaussianContextDistribution
 from rmsprl.errors import ConfigError
 
@@ -32,6 +33,10 @@ class Evaluator:
     ) -> None:
         if not isinstance(episodes, int) or episodes < 1:
             raise ConfigError("episodes", f"must be an integer >= 1, got {episodes!r}")
+        if episodes > limits.MAX_EVAL_EPISODES:  # before the contexts and envs are made
+            raise ConfigError(
+                "episodes", f"must be an integer <= {limits.MAX_EVAL_EPISODES}, got {episodes}"
+            )
         rng = np.random.default_rng(seed)
         self.contexts = target.sample(rng, episodes, context_space.low, context_space.high)
         self.envs = [make_env() for _ in range(episodes)]

@@ -18,7 +18,6 @@ import csv
 import json
 import logging
 import math
-import os
 import shutil
 import time
 from collections.abc import Iterator
@@ -33,10 +32,12 @@ from stable_baselines3.common.logger import configure
 from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
-from rmsprl.checkpoint import Checkpoint, latest_checkpoint, read_checkpoint, write_checkpoint
+from rmsprl import atomic, finished, limits
+from rmsprl.checkpoint import Checkpoint, latest_checkpoint, write_checkpoint
 from rmsprl.episodes import CurriculumWrapper
 from rmsprl.errors import ConfigError, RunError
 from rmsprl.evaluation import Evaluator
+from rmsprl.run_directory import FINISHED, StartPlan, plan_start, prepare
 from rmsprl.teachers import Teacher
 
 log = logging.getLogger(__name__)
@@ -80,6 +81,7 @@ class CurriculumRunner:
         evaluator: Evaluator,
         output_dir: str | Path,
         *,
+        run_config: dict[str, Any],
         n_step: int,
         iterations: int,
         eval_every: int,
@@ -94,11 +96,25 @@ class CurriculumRunner:
         ):
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ConfigError(name, f"must be an integer >= 1, got {value!r}")
+        for name, value, limit in (
+            ("n_step", n_step, limits.MAX_N_STEP),
+            ("iterations", iterations, limits.MAX_ITERATIONS),
+            ("keep_checkpoints", keep_checkpoints, limits.MAX_KEEP_CHECKPOINTS),
+        ):
+            if value > limit:
+                raise ConfigError(name, f"must be an integer <= {limit}, got {value!r}")
+        if n_step * iterations > limits.MAX_ENV_STEPS:
+            raise ConfigError(
+                "n_step",
+                f"n_step x iterations must be <= {limits.MAX_ENV_STEPS} env steps, got "
+                f"{n_step} x {iterations} = {n_step * iterations}",
+            )
         self.learner = learner
         self.teacher = teacher
         self.train_env = train_env
         self.evaluator = evaluator
         self.output_dir = Path(output_dir)
+        self.run_config = run_config
         self.n_step = n_step
         self.iterations = iterations
         self.eval_every = eval_every
@@ -118,26 +134,40 @@ class CurriculumRunner:
     def policy_path(self) -> Path:
         return self.output_dir / "policy.zip"
 
-    def is_complete(self) -> bool:
-        """Whether this run directory already holds a finished run."""
-        return self.policy_path.exists() and len(_read_rows(self.metrics_path)) == self.iterations
+    @property
+    def teacher_path(self) -> Path:
+        return self.output_dir / finished.TEACHER_FILE
 
-    def run(self) -> list[dict[str, Any]]:
-        """Run (or resume, or recognise as finished) every iteration; return the metrics rows."""
+    def plan(self) -> StartPlan:
+        """What running in this directory will do (start, resume, nothing), deciding by reading
+        only; raises a one-line ConfigError (CheckpointError) when the start must be refused."""
+        return plan_start(self.output_dir, self.run_config, self.iterations)
+
+    def run(self, plan: StartPlan | None = None) -> list[dict[str, Any]]:
+        """Run (or resume, or recognise as finished) every iteration; return the metrics rows.
+
+        ``plan`` is :meth:`plan`'s answer, when the caller has asked already.
+        """
         self.output_dir.mkdir(parents=True, exist_ok=True)
-        if self.is_complete():
+        plan = self.plan() if plan is None else plan
+        with self._disk_errors(self.output_dir):
+            prepare(self.output_dir, plan, self.run_config, self.iterations)
+        if plan.kind == FINISHED:
             log.info("%s already holds this finished run; nothing to do", self.output_dir)
             return _read_rows(self.metrics_path)
-        checkpoint = latest_checkpoint(self.output_dir)
-        if checkpoint is not None:
-            self.restore(read_checkpoint(checkpoint))
+        if plan.checkpoint is not None:
+            self.restore(plan.checkpoint)
             log.info(
-                "resuming from %s (iteration %d of %d)", checkpoint, self.iteration, self.iterations
+                "resuming from %s (iteration %d of %d)",
+                plan.checkpoint.path,
+                self.iteration,
+                self.iterations,
             )
         self.learner.set_logger(configure(str(self.output_dir / "tensorboard"), ["tensorboard"]))
         total = self.iterations * self.n_step
         self._start = time.perf_counter()
-        self._write_all_rows()
+        with self._disk_errors(self.metrics_path):
+            self._write_all_rows()
         with (
             self.metrics_path.open("a", newline="") as metrics_file,
             logging_redirect_tqdm(),
@@ -161,16 +191,25 @@ class CurriculumRunner:
                 log_interval=None,
                 reset_num_timesteps=fresh,
             )
-        with self._disk_errors(self.output_dir):
-            self.learner.save(self.policy_path, exclude=["replay_buffer"])
-            (self.output_dir / "teacher.json").write_text(
-                json.dumps(self.teacher.state_dict(), indent=1)
-            )
-        # Finished: the final policy, teacher and metrics are what stays.
-        shutil.rmtree(self.output_dir / "checkpoints", ignore_errors=True)
+        self._write_final_results()
         self.evaluator.close()
         log.info("results in %s", self.output_dir)
         return self.rows
+
+    def _write_final_results(self) -> None:
+        """The final files, each atomically, then the marker that makes the run finished, then
+        the checkpoints go. A kill or a full disk before the marker leaves an unfinished run
+        that resumes from its last checkpoint; after it, a finished one."""
+        with self._disk_errors(self.metrics_path):
+            self._write_all_rows()
+        with self._disk_errors(self.policy_path), atomic.replacing(self.policy_path) as tmp:
+            self.learner.save(tmp, exclude=["replay_buffer"])
+        with self._disk_errors(self.teacher_path):
+            atomic.write_text(self.teacher_path, json.dumps(self.teacher.state_dict(), indent=1))
+        with self._disk_errors(self.output_dir / finished.MARKER_FILE):
+            finished.write_marker(self.output_dir, self.iterations, self.run_config)
+        # Finished: the final policy, teacher and metrics are what stays.
+        shutil.rmtree(self.output_dir / "checkpoints", ignore_errors=True)
 
     def end_iteration(self, env_steps: int) -> None:
         """Hand the iteration's episodes to the teacher, evaluate, and write one metrics row."""
@@ -216,7 +255,12 @@ class CurriculumRunner:
         }
         with self._disk_errors(self.output_dir / "checkpoints"):
             return write_checkpoint(
-                self.output_dir, self.iteration, self.learner, state, keep=self.keep_checkpoints
+                self.output_dir,
+                self.iteration,
+                self.learner,
+                state,
+                self.run_config,
+                keep=self.keep_checkpoints,
             )
 
     @contextlib.contextmanager
@@ -257,14 +301,12 @@ class CurriculumRunner:
         self._wall_offset = float(state["wall_s"])
 
     def _write_all_rows(self) -> None:
-        """(Re)write ``metrics.csv`` with the rows so far, atomically."""
-        tmp = self.metrics_path.with_name(".metrics.csv.tmp")
-        with tmp.open("w", newline="") as f:
+        """(Re)write ``metrics.csv`` with the rows so far, atomically and durably."""
+        with atomic.replacing(self.metrics_path) as tmp, tmp.open("w", newline="") as f:
             writer = csv.DictWriter(f, self.columns, restval="", extrasaction="ignore")
             writer.writeheader()
             for row in self.rows:
                 writer.writerow({k: _csv_value(v) for k, v in row.items()})
-        os.replace(tmp, self.metrics_path)
 
     def _summary(self, row: dict[str, Any]) -> str:
         dim = self.teacher.context_dim

@@ -1,13 +1,17 @@
 """Schemas of the config groups: the types every option must have, checked before any work.
 
 Each schema is a dataclass; :func:`validate` merges a group's node into it, which checks that
-every key is known and every value has (or converts to) the declared type. Value ranges are
-checked by the objects' constructors. Schemas are looked up by the node's ``_target_``, so a
-user's own teacher or env without a schema here is left to its constructor's checks.
+every key is known and every value has (or converts to) the declared type, and every number is
+finite. Value ranges are checked by the objects' constructors, but for the classes this project
+does not own (SB3's SAC, ``gymnasium.make``) and the top-level keys, whose ranges are
+:data:`BOUNDS` here (upper bounds from :mod:`rmsprl.limits`). Schemas are looked up by the
+node's ``_target_``, so a user's own teacher or env without a schema here is left to its
+constructor's checks.
 """
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 from typing import Any
@@ -15,6 +19,7 @@ from typing import Any
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from rmsprl import limits
 from rmsprl.errors import ConfigError
 
 
@@ -184,26 +189,145 @@ ENV_SCHEMAS: dict[str, type] = {"rmsprl/TwoDoor-v0": TwoDoorEnvConfig}
 GROUPS = ("env", "teacher", "learner", "runner", "evaluation")
 
 
+@dataclass(frozen=True)
+class Bound:
+    """The numbers a key allows: ``[low, high]`` (``(low, high]`` when ``low_open``), integers
+    only when ``integer``, and null when ``nullable``."""
+
+    low: float
+    high: float
+    integer: bool = False
+    low_open: bool = False
+    nullable: bool = False
+
+    def allowed(self) -> str:
+        kind = "an integer" if self.integer else "a number"
+        left = "(" if self.low_open else "["
+        text = f"{kind} in {left}{_number(self.low)}, {_number(self.high)}]"
+        if self.high == math.inf:
+            relation = ">" if self.low_open else ">="
+            text = f"a finite {kind.split()[1]} {relation} {_number(self.low)}"
+        return f"{text} or null" if self.nullable else text
+
+    def check(self, field: str, value: Any) -> None:
+        """Raise a one-line :class:`ConfigError` if ``value`` is not allowed."""
+        if value is None and self.nullable:
+            return
+        number = isinstance(value, int | float) and not isinstance(value, bool)
+        ok = (
+            number
+            and (isinstance(value, int) or not self.integer)
+            and math.isfinite(value)
+            and (value > self.low if self.low_open else value >= self.low)
+            and value <= self.high
+        )
+        if not ok:
+            raise ConfigError(field, f"must be {self.allowed()}, got {value!r}")
+
+
+def _number(x: float) -> str:
+    return str(int(x)) if float(x).is_integer() and abs(x) >= 1 else repr(x)
+
+
+_POSITIVE = Bound(0, math.inf, low_open=True)
+_DISCOUNT = Bound(0, 1, low_open=True)
+_SAC_BOUNDS = {
+    "gamma": _DISCOUNT,
+    "learning_rate": _POSITIVE,
+    "buffer_size": Bound(1, limits.MAX_BUFFER_SIZE, integer=True),
+    "batch_size": Bound(1, limits.MAX_BATCH_SIZE, integer=True),
+    "learning_starts": Bound(0, limits.MAX_ENV_STEPS, integer=True),
+    "train_freq": Bound(1, limits.MAX_N_STEP, integer=True),
+}
+# The ranges of the keys whose objects do not check them, by ``_target_`` as in SCHEMAS.
+BOUNDS: dict[str, dict[str, Bound]] = {
+    "gymnasium.make": {
+        "max_episode_steps": Bound(1, limits.MAX_EPISODE_STEPS, integer=True, nullable=True)
+    },
+    "stable_baselines3.SAC": _SAC_BOUNDS,
+    "rmsprl.sbx_sac.SAC": {
+        **_SAC_BOUNDS,
+        "updates_per_call": Bound(1, limits.MAX_UPDATES_PER_CALL, integer=True),
+    },
+}
+TOP_LEVEL_BOUNDS = {
+    "seed": Bound(0, limits.MAX_SEED, integer=True),
+    "torch_threads": Bound(1, limits.MAX_TORCH_THREADS, integer=True),
+    "case.gamma": _DISCOUNT,
+}
+
+
+def _floats_in_matrices(value: Any) -> Any:
+    """Integers of nested lists as floats: OmegaConf does not convert them for a
+    ``list[list[float]]`` (a covariance written ``[[1, 0], [0, 1]]``), as it does for lists."""
+    if isinstance(value, dict):
+        return {k: _floats_in_matrices(v) for k, v in value.items()}
+    if isinstance(value, list) and any(isinstance(v, list) for v in value):
+        return [
+            [float(x) if isinstance(x, int) and not isinstance(x, bool) else x for x in v]
+            if isinstance(v, list)
+            else v
+            for v in value
+        ]
+    return value
+
+
+def _check_finite(where: str, value: Any) -> None:
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _check_finite(f"{where}.{key}", item)
+    elif isinstance(value, list):
+        for item in value:
+            _check_finite(where, item)
+    elif isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(where, f"must be a finite number, got {value}")
+
+
+def _check_ent_coef(where: str, value: Any) -> None:
+    """SB3's ``ent_coef``: ``auto``, ``auto_<initial value>`` (> 0) or a number >= 0."""
+    text = str(value)
+    initial = text.removeprefix("auto_") if text.startswith("auto_") else None
+    try:
+        ok = (
+            text == "auto"
+            or (initial is not None and 0 < float(initial) < math.inf)
+            or (not isinstance(value, bool | str) and 0 <= float(value) < math.inf)
+        )
+    except ValueError:
+        ok = False
+    if not ok:
+        raise ConfigError(
+            where, f"must be auto, auto_<initial value > 0> or a finite number >= 0, got {value!r}"
+        )
+
+
 def validate(cfg: DictConfig) -> None:
-    """Check the types and keys of every group with a schema; raise one :class:`ConfigError`."""
-    for name, kind in (("seed", int), ("torch_threads", int)):
+    """Check the types, keys and ranges of every group with a schema; raise one ConfigError."""
+    for name in ("seed", "torch_threads"):
         value = cfg.get(name)
-        if not isinstance(value, kind) or isinstance(value, bool):
+        if not isinstance(value, int) or isinstance(value, bool):
             raise ConfigError(name, f"must be an integer, got {value!r}")
+    for name, bound in TOP_LEVEL_BOUNDS.items():
+        bound.check(name, OmegaConf.select(cfg, name))
     for group in GROUPS:
         node = cfg.get(group)
         if node is None:
             raise ConfigError(group, "is missing; choose one of the options in conf/")
-        schema = SCHEMAS.get(str(node.get("_target_")))
+        target = str(node.get("_target_"))
+        schema = SCHEMAS.get(target)
         if schema is EnvConfig:
             schema = ENV_SCHEMAS.get(str(node.get("id")), EnvConfig)
         if schema is None:
             continue
+        values = OmegaConf.to_container(node, resolve=True)
         try:
-            OmegaConf.merge(
-                OmegaConf.structured(schema), OmegaConf.to_container(node, resolve=True)
-            )
+            OmegaConf.merge(OmegaConf.structured(schema), _floats_in_matrices(values))
         except OmegaConfBaseException as err:
             key = re.search(r"full_key: (\S+)", str(err))
             where = f"{group}.{key.group(1)}" if key and key.group(1) else group
             raise ConfigError(where, str(err).splitlines()[0]) from None
+        _check_finite(group, values)
+        for key, bound in BOUNDS.get(target, {}).items():
+            bound.check(f"{group}.{key}", values.get(key))
+        if "ent_coef" in values and target in BOUNDS:
+            _check_ent_coef(f"{group}.ent_coef", values["ent_coef"])

@@ -3,13 +3,14 @@ bad input stops before any work with one line naming the field."""
 
 import csv
 import json
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
 import pytest
 from conftest import CONF, TINY, run_app
 
-from rmsprl.__main__ import build_runner
+from rmsprl.__main__ import RunFailed, build_runner, check
 from rmsprl.runner import TIMING_COLUMNS, metric_columns
 from rmsprl.teachers import ALPGMMTeacher, DefaultTeacher, GoalGANTeacher, SelfPacedTeacher
 
@@ -133,7 +134,7 @@ def comparable(rows: list[dict]) -> list[dict]:
         ("teacher.epsilon=0", "teacher.epsilon: must be > 0"),
         ("teacher.zeta=-1", "teacher.zeta: must be >= 0"),
         ("teacher.sigma_lb=[0.1]", "teacher.sigma_lb: must be 2 values"),
-        ("case.target.mean=[9.0,0.0]", "teacher.target.mean: [9.0, 0.0] lies outside"),
+        ("case.target.mean=[9.0,0.0]", "case.target.mean: [9.0, 0.0] lies outside"),
         ("case.initial.mean=[0.0]", "case.initial.covariance: must be 1x1"),
         (
             "case.target.covariance=[[1.0,2.0],[2.0,1.0]]",
@@ -141,7 +142,7 @@ def comparable(rows: list[dict]) -> list[dict]:
         ),
         ("runner.n_step=0", "runner.n_step: must be an integer >= 1"),
         ("seed=abc", "seed: must be an integer"),
-        ("case.initial.mean=[9.0,0.0]", "teacher.initial.mean: [9.0, 0.0] lies outside"),
+        ("case.initial.mean=[9.0,0.0]", "case.initial.mean: [9.0, 0.0] lies outside"),
         ("teacher.epsilon=abc", "teacher.epsilon: Value 'abc' of type 'str' could not be"),
         ("+teacher.epsilonn=0.1", "teacher.epsilonn: Key 'epsilonn' not in"),
         ("env.product=maybe", "env.product: Value 'maybe' is not a valid bool"),
@@ -181,9 +182,77 @@ def test_reward_machine_with_an_unreachable_goal_is_refused_in_one_line():
     assert str(err.value).startswith("reward_machine")
 
 
-def test_unknown_option_is_refused_with_the_choices(tmp_path):
-    result = run_app("teacher=magic", run_dir=tmp_path / "run")
-    assert result.returncode != 0
-    assert "Could not find 'teacher/magic'" in result.stderr
-    assert "rm_sprl" in result.stderr  # Hydra lists the available options
-    assert "Traceback" not in result.stderr
+# The issue-15 catalogue: values that gave a traceback, were accepted silently, or exhausted
+# memory, each with the one line it gets now (the field as the user wrote it, what is allowed).
+BAD_VALUES = [
+    ("seed=-1", "seed: must be an integer in [0, 4294967295], got -1"),
+    ("seed=99999999999999", "seed: must be an integer in [0, 4294967295], got 99999999999999"),
+    ("learner.learning_rate=-1", "learner.learning_rate: must be a finite number > 0, got -1"),
+    ("learner.learning_rate=0", "learner.learning_rate: must be a finite number > 0, got 0"),
+    ("env.max_episode_steps=0", "env.max_episode_steps: must be an integer in [1, 1000000] or"),
+    ("env.max_episode_steps=-1", "env.max_episode_steps: must be an integer in [1, 1000000] or"),
+    ("learner.train_freq=0", "learner.train_freq: must be an integer in [1, 10000000], got 0"),
+    ("teacher.epsilon=inf", "teacher.epsilon: must be a finite number, got inf"),
+    ("learner.batch_size=0", "learner.batch_size: must be an integer in [1, 65536], got 0"),
+    ("learner.buffer_size=0", "learner.buffer_size: must be an integer in [1, 10000000], got 0"),
+    ("runner.n_step=1000000000000", "runner.n_step: must be an integer <= 10000000, got"),
+    (
+        "runner.n_step=1000000 runner.iterations=1000",
+        "runner.n_step: n_step x iterations must be <= 100000000 env steps, got",
+    ),
+    ("evaluation.episodes=1000000000", "evaluation.episodes: must be an integer <= 10000, got"),
+    ("case.gamma=1.5", "case.gamma: must be a number in (0, 1], got 1.5"),
+    ("case.sac.batch_size=0", "case.sac.batch_size: must be an integer in [1, 65536], got 0"),
+    ("case.self_paced.epsilon=inf", "case.self_paced.epsilon: must be a finite number, got inf"),
+    ("teacher.sigma_lb=[inf,1.0]", "teacher.sigma_lb: must be a finite number, got inf"),
+    ("learner.ent_coef=auto_0", "learner.ent_coef: must be auto, auto_<initial value > 0> or"),
+    ("torch_threads=0", "torch_threads: must be an integer in [1, 256], got 0"),
+]
+
+
+@pytest.mark.parametrize(("override", "expected"), BAD_VALUES, ids=[o for o, _ in BAD_VALUES])
+def test_every_bad_value_is_refused_before_any_work_in_one_line(
+    compose_config, tmp_path, override, expected
+):
+    keys = {o.split("=", 1)[0] for o in override.split()}
+    tiny = [o for o in TINY if o.split("=", 1)[0] not in keys]
+    cfg = compose_config(*tiny, *override.split())
+    tracemalloc.start()
+    with pytest.raises(RunFailed) as err:
+        check(cfg, tmp_path)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert err.value.code == 2
+    assert str(err.value).startswith(f"invalid config: {expected}")
+    assert "\n" not in str(err.value)
+    assert peak < 200e6  # evaluation.episodes=1e9 allocated 3 GB before it was checked
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_integer_matrix_is_taken_where_floats_are(compose_config, tmp_path):
+    runner, _ = check(compose_config(*TINY, "case.target.covariance=[[1,0],[0,1]]"), tmp_path)
+    assert runner.teacher.target.cholesky.tolist() == [[1.0, 0.0], [0.0, 1.0]]
+
+
+def test_the_largest_seed_runs(compose_config, tmp_path):
+    runner, _ = check(compose_config(*TINY, "runner.iterations=1", "seed=4294967295"), tmp_path)
+    assert len(runner.run()) == 1
+
+
+@pytest.mark.parametrize(
+    ("override", "line"),
+    [
+        (
+            "case=nonexistent",
+            "case: no option 'nonexistent'; allowed: halfcheetah, swimmer, two_door",
+        ),
+        ("learner=nonexistent", "learner: no option 'nonexistent'; allowed: sac, sbx_sac"),
+        ("teacher=magic", "teacher: no option 'magic'; allowed: alp_gmm, default, default_star"),
+    ],
+)
+def test_an_unknown_option_is_refused_in_one_line_with_the_choices(tmp_path, override, line):
+    result = run_app(override, run_dir=tmp_path / "run")
+    assert result.returncode == 2
+    [printed] = result.stderr.strip().splitlines()
+    assert printed.startswith(f"rmsprl: invalid config: {line}")
+    assert result.stdout == "" and not (tmp_path / "run").exists()

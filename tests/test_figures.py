@@ -21,6 +21,7 @@ from rmsprl.analysis.runs import (
     seed_quantiles,
     welch_tests,
 )
+from rmsprl.finished import write_marker
 
 
 def write_run(
@@ -32,14 +33,18 @@ def write_run(
     iterations: int | None = None,
     budget: str = "quick",
 ) -> Path:
-    """A run directory as the runner leaves it: metrics.csv, .hydra/config.yaml, policy.zip."""
+    """A run directory as the runner leaves it: metrics.csv, .hydra/config.yaml and, when
+    every iteration has its row, the final files and their marker."""
     path = run_directory(root, case, teacher, budget, seed)
     path.mkdir(parents=True)
     pd.DataFrame(rows).to_csv(path / "metrics.csv", index=False)
     iterations = len(rows) if iterations is None else iterations
     (path / ".hydra").mkdir()
     OmegaConf.save({"runner": {"iterations": iterations}}, path / ".hydra" / "config.yaml")
-    (path / "policy.zip").write_bytes(b"")
+    if len(rows) == iterations:
+        (path / "policy.zip").write_bytes(b"")
+        (path / "teacher.json").write_text("{}")
+        write_marker(path, iterations, {})
     return path
 
 

@@ -245,12 +245,14 @@ def test_a_second_process_on_the_same_run_waits_for_the_first(tmp_path):
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     command = [sys.executable, "-m", "rmsprl", f"hydra.run.dir={run_dir}", *TINY]
-    with (run_dir / ".lock").open("a") as lock:
+    # The wait is logged to the console: the run's log file is opened once the start is
+    # accepted, after the lock.
+    log = tmp_path / "second.out"
+    with (run_dir / ".lock").open("a") as lock, log.open("w") as out:
         fcntl.flock(lock, fcntl.LOCK_EX)  # this test is the first process
-        second = subprocess.Popen(command, cwd=REPO, stdout=subprocess.DEVNULL)
+        second = subprocess.Popen(command, cwd=REPO, stdout=out)
         deadline = time.monotonic() + 120
-        log = run_dir / "rmsprl.log"
-        while not (log.exists() and "waiting for it" in log.read_text()):
+        while "waiting for it" not in log.read_text():
             assert second.poll() is None and time.monotonic() < deadline
             time.sleep(0.05)
         time.sleep(0.5)

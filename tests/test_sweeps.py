@@ -17,6 +17,7 @@ from omegaconf import OmegaConf
 
 from rmsprl.analysis import sweep_report
 from rmsprl.analysis.sweep_report import Criterion, load_sweep, main, rank_settings
+from rmsprl.finished import write_marker
 
 REPO = CONF.parent
 SWEEPS = REPO / "sweeps"
@@ -329,6 +330,8 @@ def write_job(root: Path, epsilon: float, n_step: int, seed: int, values, status
             writer.writerow([i, i * n_step, value, ""])
     if status == "finished":
         (job / "policy.zip").write_bytes(b"")
+        (job / "teacher.json").write_text("{}")
+        write_marker(job, len(rows), {})
     return job
 
 

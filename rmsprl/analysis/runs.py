@@ -21,6 +21,9 @@ import pandas as pd
 from omegaconf import OmegaConf
 from scipy import stats
 
+from rmsprl import finished
+from rmsprl.checkpoint import latest_checkpoint
+
 PROVENANCE_FILE = "provenance.json"  # rmsprl.__main__.PROVENANCE_FILE
 
 log = logging.getLogger(__name__)
@@ -98,8 +101,9 @@ def read_metrics(path: Path) -> pd.DataFrame | None:
 
 
 def run_status(job_dir: Path, metrics: pd.DataFrame | None) -> tuple[str, str]:
-    """Failed (``failure.json``), finished (every iteration has a row and ``policy.zip``
-    exists) or incomplete, with why it failed or how far it got."""
+    """Failed (``failure.json``, or final files that are not those its marker names),
+    finished (:mod:`rmsprl.finished`: the marker and every file it names, intact) or
+    incomplete, with why it failed or how far it got."""
     failure = job_dir / FAILURE_FILE
     if failure.exists():
         try:
@@ -107,10 +111,19 @@ def run_status(job_dir: Path, metrics: pd.DataFrame | None) -> tuple[str, str]:
             return FAILED, f"exit {record.get('exit_code')}: {record.get('error')}"
         except (OSError, ValueError):
             return FAILED, f"{FAILURE_FILE} unreadable"
+    try:
+        marker = finished.read_marker(job_dir)
+    except finished.MarkerError as err:
+        return FAILED, f"damaged: {err}"
+    if marker is not None:
+        problem = finished.marker_problem(job_dir, marker)
+        return (FINISHED, "") if problem is None else (FAILED, f"damaged: {problem}")
     iterations = expected_iterations(job_dir)
     rows = 0 if metrics is None else len(metrics)
-    if iterations is not None and rows == iterations and (job_dir / "policy.zip").exists():
-        return FINISHED, ""
+    legacy = (job_dir / finished.POLICY_FILE).exists() and latest_checkpoint(job_dir) is None
+    if legacy and iterations is not None:  # finished before markers existed
+        problem = finished.legacy_problem(job_dir, iterations)
+        return (FINISHED, "") if problem is None else (FAILED, f"damaged: {problem}")
     return INCOMPLETE, f"{rows} of {iterations} iterations"
 
 

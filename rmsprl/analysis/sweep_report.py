@@ -14,9 +14,10 @@ ranking and writes, under ``<sweep>/report/``:
   (``python -m rmsprl --config-dir <sweep>/report case=… teacher=… +tuned=best``).
 
 A job is *failed* when its directory holds ``failure.json`` (written by ``rmsprl`` when a run
-stops on bad input, a run error or an exception), *finished* when its ``metrics.csv`` has all
-its iterations and its ``policy.zip`` exists, and *incomplete* otherwise (still running, or
-killed — rerunning the sweep resumes it).
+stops on bad input, a run error or an exception) or final files that are not the ones its
+``finished.json`` names, *finished* when its ``finished.json`` and every file it names are
+intact (``rmsprl.finished``), and *incomplete* otherwise (still running, or killed — rerunning
+the sweep resumes it).
 """
 
 from __future__ import annotations

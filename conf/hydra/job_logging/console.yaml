@@ -1,0 +1,17 @@
+# Hydra's default job logging without its file handler: the app opens the run's log file
+# (rmsprl.log) itself once a start is accepted (rmsprl/hydra_run.py), so that a refused start
+# leaves an existing run directory as it was.
+version: 1
+formatters:
+  simple:
+    format: '[%(asctime)s][%(name)s][%(levelname)s] - %(message)s'
+handlers:
+  console:
+    class: logging.StreamHandler
+    formatter: simple
+    stream: ext://sys.stdout
+root:
+  level: INFO
+  handlers: [console]
+
+disable_existing_loggers: false

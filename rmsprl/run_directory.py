@@ -1,0 +1,170 @@
+"""What a start finds in a run directory, decided before anything is written there.
+
+:func:`plan_start` only reads: the config the directory's run was made with (``run_config.yaml``,
+the finished marker, the newest checkpoint's manifest: each one present is compared), whether
+the run is finished (:mod:`rmsprl.finished`), and the newest checkpoint, checked against its
+manifest. It returns what the start will do, or raises one :class:`~rmsprl.errors.ConfigError`
+and the directory stays exactly as it was. :func:`prepare` then makes the directory ready for
+that plan. This module owns ``run_config.yaml``.
+"""
+
+from __future__ import annotations
+
+import logging
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from omegaconf import OmegaConf
+
+from rmsprl import atomic, finished
+from rmsprl.checkpoint import (
+    Checkpoint,
+    CheckpointError,
+    checkpoint_root,
+    latest_checkpoint,
+    read_checkpoint,
+    read_manifest,
+)
+from rmsprl.errors import ConfigError
+
+log = logging.getLogger(__name__)
+
+RUN_CONFIG_FILE = "run_config.yaml"
+# Keys that may change between a run and its resumption without changing its results.
+VOLATILE_KEYS = ("runner.progress_bar",)
+FRESH, RESUME, FINISHED = "fresh", "resume", "finished"
+# What a run writes; a directory holding none of these holds no run (a refused start may then
+# record its failure there).
+RUN_FILES = (RUN_CONFIG_FILE, finished.MARKER_FILE, *finished.FINAL_FILES, "checkpoints")
+
+
+@dataclass
+class StartPlan:
+    """What a start will do: ``fresh``, ``resume`` (from ``checkpoint``) or ``finished``."""
+
+    kind: str
+    checkpoint: Checkpoint | None = None
+    adopt: bool = False  # a run finished before markers existed: write its marker
+    note: str = ""  # what was found that the start repairs, in one line
+
+
+def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(node, dict):
+        out: dict[str, Any] = {}
+        for key, value in node.items():
+            out.update(_flat(value, f"{prefix}{key}."))
+        return out
+    return {prefix[:-1]: node}
+
+
+def comparable(config: dict[str, Any]) -> dict[str, Any]:
+    """The flattened config, without the :data:`VOLATILE_KEYS`."""
+    return {k: v for k, v in _flat(config).items() if k not in VOLATILE_KEYS}
+
+
+def holds_a_run(run_dir: Path) -> bool:
+    """Whether ``run_dir`` holds anything a run wrote (so a refused start must not write)."""
+    return any((run_dir / name).exists() for name in RUN_FILES)
+
+
+def read_run_config(run_dir: Path) -> dict[str, Any] | None:
+    """``run_config.yaml`` of ``run_dir``, None when absent."""
+    path = run_dir / RUN_CONFIG_FILE
+    if not path.exists():
+        return None
+    try:
+        saved = OmegaConf.to_container(OmegaConf.load(path))
+    except Exception as err:  # any YAML or OmegaConf error: a damaged file
+        raise ConfigError(
+            "hydra.run.dir",
+            f"{path} is unreadable ({type(err).__name__}); restore it, or delete the directory "
+            "to start over",
+        ) from None
+    if not isinstance(saved, dict):
+        raise ConfigError("hydra.run.dir", f"{path} does not hold a config")
+    return saved
+
+
+def check_same_config(
+    config: dict[str, Any], recorded: dict[str, Any], run_dir: Path, source: str
+) -> None:
+    """Refuse a start whose config differs from the one ``source`` recorded for ``run_dir``."""
+    current, saved = comparable(config), comparable(recorded)
+    differing = sorted(k for k in current.keys() | saved.keys() if current.get(k) != saved.get(k))
+    if differing:
+        key = differing[0]
+        raise ConfigError(
+            "hydra.run.dir",
+            f"{run_dir} holds a run started with another config ({key}: {saved.get(key)!r} "
+            f"there, {current.get(key)!r} here; {len(differing)} keys differ; recorded in "
+            f"{source}); choose another hydra.run.dir, or delete that directory to start over",
+        )
+
+
+def plan_start(run_dir: Path, config: dict[str, Any], iterations: int) -> StartPlan:
+    """Decide, reading only, what a start of ``config`` in ``run_dir`` does; raise if refused."""
+    run_dir = Path(run_dir)
+    saved = read_run_config(run_dir)
+    if saved is not None:
+        check_same_config(config, saved, run_dir, RUN_CONFIG_FILE)
+    try:
+        marker, problem = finished.read_marker(run_dir), None
+    except finished.MarkerError as err:
+        marker, problem = None, str(err)
+    if marker is not None:
+        check_same_config(config, marker["config"], run_dir, finished.MARKER_FILE)
+        problem = finished.marker_problem(run_dir, marker)
+        if problem is None:
+            return StartPlan(FINISHED)  # checkpoints left beside it are leftovers
+    latest = latest_checkpoint(run_dir)
+    if latest is not None:
+        manifest = read_manifest(latest)  # JSON: compared before anything is unpickled
+        check_same_config(
+            config, manifest["config"], run_dir, f"checkpoints/{latest.name}/manifest.json"
+        )
+        checkpoint = read_checkpoint(latest)
+        note = f"{run_dir}: the finished run's {problem}; recovering from {latest.name}"
+        return StartPlan(RESUME, checkpoint, note=note if problem else "")
+    if problem is not None:
+        raise CheckpointError(
+            str(run_dir),
+            f"the finished run's {problem}, and no checkpoint is left to recover from; "
+            "restore that file, or delete the directory to start over",
+        )
+    if (run_dir / finished.POLICY_FILE).exists():  # finished before markers existed
+        problem = finished.legacy_problem(run_dir, iterations)
+        if problem is None:
+            return StartPlan(FINISHED, adopt=True)
+        raise CheckpointError(
+            str(run_dir),
+            f"holds policy.zip but no {finished.MARKER_FILE} and no checkpoint, and its "
+            f"{problem}; restore that file, or delete the directory to start over",
+        )
+    return StartPlan(FRESH)
+
+
+def prepare(run_dir: Path, plan: StartPlan, config: dict[str, Any], iterations: int) -> None:
+    """Make ``run_dir`` ready for ``plan`` (an accepted start): tidy, record, or adopt."""
+    for leftover in [
+        *atomic.remove_leftovers(run_dir),
+        *atomic.remove_leftovers(checkpoint_root(run_dir)),
+    ]:
+        log.info("removed %s, left by a write that was interrupted", leftover)
+    if plan.note:
+        log.warning("%s", plan.note)
+    if plan.kind == FINISHED:
+        if plan.adopt:
+            finished.write_marker(run_dir, iterations, config)
+            log.info("%s: recorded its finished files in %s", run_dir, finished.MARKER_FILE)
+        if checkpoint_root(run_dir).exists():
+            shutil.rmtree(checkpoint_root(run_dir))
+            log.info("removed the checkpoints a finished run had left")
+        return
+    # Not finished: no marker and no final file may stay from an earlier, broken finish.
+    for name in (finished.MARKER_FILE, *finished.FINAL_FILES[1:]):
+        (run_dir / name).unlink(missing_ok=True)
+    atomic.fsync_path(run_dir)
+    if not (run_dir / RUN_CONFIG_FILE).exists():
+        atomic.write_text(run_dir / RUN_CONFIG_FILE, OmegaConf.to_yaml(config))
