@@ -28,8 +28,9 @@ POLICY_FILE = "policy.zip"
 TEACHER_FILE = "teacher.json"
 FINAL_FILES = (METRICS_FILE, POLICY_FILE, TEACHER_FILE)
 FORMAT_VERSION = 1
-# What every model SB3 saves holds (``BaseAlgorithm.save``).
-_SB3_MEMBERS = {"data", "policy.pth"}
+# What every model SB3 saves holds (``BaseAlgorithm.save``); sbx's SAC keeps its parameters in
+# ``data`` and writes no ``policy.pth``.
+_SB3_MEMBERS = {"data"}
 
 
 class MarkerError(ValueError):

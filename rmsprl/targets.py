@@ -35,6 +35,8 @@ ALLOWED = (
     "gymnasium.",  # the envs, through gymnasium.make
     "torch.nn.",  # activation classes (case.sac.activation_fn)
     "flax.linen.",  # their JAX counterparts
+    "jax.numpy.",  # what flax.linen's activations are (flax.linen.tanh is jax.numpy.tanh)
+    "jax.nn.",  # (flax.linen.relu is jax.nn.relu)
     "hydra.utils.get_class",
     "hydra._internal.core_plugins.",  # Hydra's basic launcher and sweeper
     "hydra_plugins.",  # the joblib, submitit and Optuna plugins

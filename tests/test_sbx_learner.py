@@ -12,6 +12,7 @@ import pytest
 from conftest import CONF, TINY, run_app
 
 from rmsprl.__main__ import build_runner
+from rmsprl.analysis.runs import FINISHED, run_status
 from rmsprl.errors import ConfigError
 from rmsprl.runner import TIMING_COLUMNS
 from rmsprl.sbx_sac import SAC, flax_activation
@@ -62,6 +63,10 @@ def test_tiny_run_through_the_app(tmp_path):
     policy = SAC.load(run_dir / "policy.zip")
     action, _ = policy.predict(policy.observation_space.sample())
     assert policy.action_space.contains(action)
+    assert run_status(run_dir, None)[0] == FINISHED
+    # A run finished before finished.json existed: sbx's zip has no policy.pth, and is whole.
+    (run_dir / "finished.json").unlink()
+    assert run_status(run_dir, None) == (FINISHED, "")
 
 
 def test_interrupted_run_resumes_to_the_same_rows_and_values(compose_config, tmp_path):
@@ -89,7 +94,7 @@ def test_interrupted_run_resumes_to_the_same_rows_and_values(compose_config, tmp
     ("override", "expected"),
     [
         ("+learner.gradient_stepz=4", "learner.gradient_stepz: Key 'gradient_stepz' not in"),
-        ("learner.updates_per_call=0", "learner.updates_per_call: must be an integer >= 1"),
+        ("learner.updates_per_call=0", "learner.updates_per_call: must be an integer in [1, 4096]"),
         ("learner.updates_per_call=abc", "learner.updates_per_call: Value 'abc' of type 'str'"),
     ],
 )

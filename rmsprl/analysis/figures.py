@@ -430,6 +430,7 @@ def write_report(out: Path, budget: str) -> Path:
     if tables:
         header += "Tables 1–3 (the configs): " + ", ".join(f"[{t.stem}]({t.name})" for t in tables)
         header += "\n\n"
+    out.mkdir(parents=True, exist_ok=True)
     path = out / "README.md"
     path.write_text(header + "\n".join(sections))
     return path
