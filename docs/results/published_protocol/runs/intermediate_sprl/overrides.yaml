@@ -1,0 +1,8 @@
+- case=two_door
+- teacher=intermediate_sprl
+- budget=paper
+- seed=1
+- learner=sbx_sac
+- case.self_paced.k_offset=20
+- runner.iterations=140
+- runner.progress_bar=false
