@@ -31,6 +31,7 @@ from rmsprl.episodes import CurriculumWrapper
 from rmsprl.errors import ConfigError, RunError, config_section, field_as_written
 from rmsprl.provenance import git_commit
 from rmsprl.run_directory import FINISHED, StartPlan
+from rmsprl.run_files import FAILURE_FILE, PROVENANCE_FILE
 from rmsprl.runner import CurriculumRunner
 
 log = logging.getLogger("rmsprl")
@@ -106,11 +107,6 @@ class RunFailed(Exception):
 
 # Locked (flock) by the process running the run.
 LOCK_FILE = ".lock"
-# Written in the run directory at its first start: the commit of the code that started it.
-PROVENANCE_FILE = "provenance.json"
-# Written in the run directory when a run fails, removed when it starts again; the sweep report
-# (rmsprl.analysis.sweep_report) lists such a job as failed, with this file's error.
-FAILURE_FILE = "failure.json"
 
 
 def check(cfg: DictConfig, output_dir: Path) -> tuple[CurriculumRunner, StartPlan]:

@@ -5,7 +5,7 @@ to the disk (fsync), renamed over the final name, and the directory is fsynced s
 rename itself survives a power cut. A kill or a full disk at any moment leaves the old file or
 the new one, whole, and at worst a ``.incomplete-*`` leftover that the next start removes
 (:func:`remove_leftovers`). Nothing here decides *what* is written; the owners of the formats
-(:mod:`rmsprl.checkpoint`, :mod:`rmsprl.finished`, :mod:`rmsprl.run_directory`) do.
+(:mod:`rmsprl.checkpoint`, :mod:`rmsprl.run_files`, :mod:`rmsprl.run_directory`) do.
 """
 
 from __future__ import annotations

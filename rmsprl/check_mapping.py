@@ -21,7 +21,6 @@ import sys
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import gymnasium
@@ -32,6 +31,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from rmsprl import CONF_DIR
 from rmsprl.envs.two_door import CONTEXT_HIGH, CONTEXT_LOW, GRID_SIZE, TwoDoorEnv, door_column
 from rmsprl.errors import ConfigError, config_section
 from rmsprl.reward_machines import ContextMapping, RewardMachineError
@@ -42,7 +42,6 @@ if TYPE_CHECKING:  # imported with the MuJoCo envs only: a two-door run never lo
 
 log = logging.getLogger("rmsprl.check_mapping")
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
 SETTINGS_FIELD = "mapping.probe"  # where the settings live, for error messages
 
 
@@ -330,7 +329,9 @@ Exit status: 0 sufficient, 1 violations found, 2 bad config."""
 
 def compose_config(overrides: Sequence[str]) -> DictConfig:
     """The app's config with ``overrides``, its probe settings from ``mapping=derived``."""
-    with initialize_config_dir(config_dir=str(CONF), version_base=None, job_name="check_mapping"):
+    with initialize_config_dir(
+        config_dir=str(CONF_DIR), version_base=None, job_name="check_mapping"
+    ):
         return compose("config", overrides=["mapping=derived", *overrides])
 
 

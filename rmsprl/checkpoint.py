@@ -27,9 +27,9 @@ from typing import Any
 
 from rmsprl import atomic
 from rmsprl.errors import ConfigError
+from rmsprl.run_files import CHECKPOINT_PREFIX, CHECKPOINTS_DIR, checkpoint_directories
 
 FORMAT_VERSION = 2
-_PREFIX = "iteration_"
 LEARNER_FILE = "learner.zip"
 REPLAY_BUFFER_FILE = "replay_buffer.pkl"
 STATE_FILE = "state.pkl"
@@ -60,19 +60,12 @@ class Checkpoint:
 
 
 def checkpoint_root(run_dir: Path) -> Path:
-    return Path(run_dir) / "checkpoints"
-
-
-def _complete(root: Path) -> list[Path]:
-    return sorted(p for p in root.iterdir() if p.is_dir() and p.name.startswith(_PREFIX))
+    return Path(run_dir) / CHECKPOINTS_DIR
 
 
 def latest_checkpoint(run_dir: Path) -> Path | None:
     """The newest complete checkpoint of ``run_dir``, if any (temporary ones are ignored)."""
-    root = checkpoint_root(run_dir)
-    if not root.is_dir():
-        return None
-    complete = _complete(root)
+    complete = checkpoint_directories(run_dir)
     return complete[-1] if complete else None
 
 
@@ -87,7 +80,7 @@ def write_checkpoint(
     """Write one checkpoint atomically and durably, then prune all but the newest ``keep``."""
     root = checkpoint_root(run_dir)
     root.mkdir(parents=True, exist_ok=True)
-    final = root / f"{_PREFIX}{iteration:06d}"
+    final = root / f"{CHECKPOINT_PREFIX}{iteration:06d}"
     with atomic.replacing(final) as tmp:
         tmp.mkdir()
         learner.save(tmp / LEARNER_FILE)
@@ -108,7 +101,7 @@ def write_checkpoint(
             json.dump(manifest, f, indent=1)
             f.flush()
             os.fsync(f.fileno())
-    for old in _complete(root)[:-keep]:
+    for old in checkpoint_directories(run_dir)[:-keep]:
         shutil.rmtree(old, ignore_errors=True)
     return final
 
@@ -128,7 +121,10 @@ def read_manifest(path: Path) -> dict[str, Any]:
         raise CheckpointError(
             str(manifest_path), f"unreadable ({type(err).__name__}: {err}); {_DELETE_HINT}"
         ) from None
-    expected = int(path.name.removeprefix(_PREFIX)) if path.name.startswith(_PREFIX) else None
+    name = path.name
+    expected = (
+        int(name.removeprefix(CHECKPOINT_PREFIX)) if name.startswith(CHECKPOINT_PREFIX) else None
+    )
     if (
         not isinstance(manifest, dict)
         or manifest.get("version") != FORMAT_VERSION

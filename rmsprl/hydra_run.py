@@ -19,8 +19,8 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from rmsprl import atomic
+from rmsprl.run_files import HYDRA_DIR
 
-METADATA_DIR = ".hydra"
 # The format of Hydra's default job logging (conf/hydra/job_logging/console.yaml).
 LOG_FORMAT = "[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"
 
@@ -28,7 +28,7 @@ LOG_FORMAT = "[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"
 def write_metadata(output_dir: Path, cfg: DictConfig) -> None:
     """``.hydra/config.yaml`` (the task's config), ``hydra.yaml`` and ``overrides.yaml``."""
     hydra_cfg = HydraConfig.get()
-    metadata = output_dir / METADATA_DIR
+    metadata = output_dir / HYDRA_DIR
     metadata.mkdir(exist_ok=True)
     atomic.write_text(metadata / "config.yaml", OmegaConf.to_yaml(cfg))
     atomic.write_text(metadata / "hydra.yaml", OmegaConf.to_yaml({"hydra": hydra_cfg}))

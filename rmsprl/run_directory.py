@@ -2,10 +2,10 @@
 
 :func:`plan_start` only reads: the config the directory's run was made with (``run_config.yaml``,
 the finished marker, the newest checkpoint's manifest: each one present is compared), whether
-the run is finished (:mod:`rmsprl.finished`), and the newest checkpoint, checked against its
+the run is finished (:mod:`rmsprl.run_files`), and the newest checkpoint, checked against its
 manifest. It returns what the start will do, or raises one :class:`~rmsprl.errors.ConfigError`
 and the directory stays exactly as it was. :func:`prepare` then makes the directory ready for
-that plan. This module owns ``run_config.yaml``.
+that plan. This module writes ``run_config.yaml``.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
-from rmsprl import atomic, finished
+from rmsprl import atomic, run_files
 from rmsprl.checkpoint import (
     Checkpoint,
     CheckpointError,
@@ -31,13 +31,9 @@ from rmsprl.errors import ConfigError
 
 log = logging.getLogger(__name__)
 
-RUN_CONFIG_FILE = "run_config.yaml"
 # Keys that may change between a run and its resumption without changing its results.
 VOLATILE_KEYS = ("runner.progress_bar",)
 FRESH, RESUME, FINISHED = "fresh", "resume", "finished"
-# What a run writes; a directory holding none of these holds no run (a refused start may then
-# record its failure there).
-RUN_FILES = (RUN_CONFIG_FILE, finished.MARKER_FILE, *finished.FINAL_FILES, "checkpoints")
 
 
 @dataclass
@@ -66,12 +62,12 @@ def comparable(config: dict[str, Any]) -> dict[str, Any]:
 
 def holds_a_run(run_dir: Path) -> bool:
     """Whether ``run_dir`` holds anything a run wrote (so a refused start must not write)."""
-    return any((run_dir / name).exists() for name in RUN_FILES)
+    return any((run_dir / name).exists() for name in run_files.RUN_FILES)
 
 
 def read_run_config(run_dir: Path) -> dict[str, Any] | None:
     """``run_config.yaml`` of ``run_dir``, None when absent."""
-    path = run_dir / RUN_CONFIG_FILE
+    path = run_dir / run_files.RUN_CONFIG_FILE
     if not path.exists():
         return None
     try:
@@ -108,14 +104,14 @@ def plan_start(run_dir: Path, config: dict[str, Any], iterations: int) -> StartP
     run_dir = Path(run_dir)
     saved = read_run_config(run_dir)
     if saved is not None:
-        check_same_config(config, saved, run_dir, RUN_CONFIG_FILE)
+        check_same_config(config, saved, run_dir, run_files.RUN_CONFIG_FILE)
     try:
-        marker, problem = finished.read_marker(run_dir), None
-    except finished.MarkerError as err:
+        marker, problem = run_files.read_marker(run_dir), None
+    except run_files.MarkerError as err:
         marker, problem = None, str(err)
     if marker is not None:
-        check_same_config(config, marker["config"], run_dir, finished.MARKER_FILE)
-        problem = finished.marker_problem(run_dir, marker)
+        check_same_config(config, marker["config"], run_dir, run_files.MARKER_FILE)
+        problem = run_files.marker_problem(run_dir, marker)
         if problem is None:
             return StartPlan(FINISHED)  # checkpoints left beside it are leftovers
     latest = latest_checkpoint(run_dir)
@@ -133,13 +129,13 @@ def plan_start(run_dir: Path, config: dict[str, Any], iterations: int) -> StartP
             f"the finished run's {problem}, and no checkpoint is left to recover from; "
             "restore that file, or delete the directory to start over",
         )
-    if (run_dir / finished.POLICY_FILE).exists():  # finished before markers existed
-        problem = finished.legacy_problem(run_dir, iterations)
+    if (run_dir / run_files.POLICY_FILE).exists():  # finished before markers existed
+        problem = run_files.legacy_problem(run_dir, iterations)
         if problem is None:
             return StartPlan(FINISHED, adopt=True)
         raise CheckpointError(
             str(run_dir),
-            f"holds policy.zip but no {finished.MARKER_FILE} and no checkpoint, and its "
+            f"holds policy.zip but no {run_files.MARKER_FILE} and no checkpoint, and its "
             f"{problem}; restore that file, or delete the directory to start over",
         )
     return StartPlan(FRESH)
@@ -156,15 +152,15 @@ def prepare(run_dir: Path, plan: StartPlan, config: dict[str, Any], iterations: 
         log.warning("%s", plan.note)
     if plan.kind == FINISHED:
         if plan.adopt:
-            finished.write_marker(run_dir, iterations, config)
-            log.info("%s: recorded its finished files in %s", run_dir, finished.MARKER_FILE)
+            run_files.write_marker(run_dir, iterations, config)
+            log.info("%s: recorded its finished files in %s", run_dir, run_files.MARKER_FILE)
         if checkpoint_root(run_dir).exists():
             shutil.rmtree(checkpoint_root(run_dir))
             log.info("removed the checkpoints a finished run had left")
         return
     # Not finished: no marker and no final file may stay from an earlier, broken finish.
-    for name in (finished.MARKER_FILE, *finished.FINAL_FILES[1:]):
+    for name in (run_files.MARKER_FILE, *run_files.FINAL_FILES[1:]):
         (run_dir / name).unlink(missing_ok=True)
     atomic.fsync_path(run_dir)
-    if not (run_dir / RUN_CONFIG_FILE).exists():
-        atomic.write_text(run_dir / RUN_CONFIG_FILE, OmegaConf.to_yaml(config))
+    if not (run_dir / run_files.RUN_CONFIG_FILE).exists():
+        atomic.write_text(run_dir / run_files.RUN_CONFIG_FILE, OmegaConf.to_yaml(config))

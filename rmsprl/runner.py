@@ -32,7 +32,7 @@ from stable_baselines3.common.logger import configure
 from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
-from rmsprl import atomic, finished, limits
+from rmsprl import atomic, limits, run_files
 from rmsprl.checkpoint import Checkpoint, latest_checkpoint, write_checkpoint
 from rmsprl.episodes import CurriculumWrapper
 from rmsprl.errors import ConfigError, RunError
@@ -128,15 +128,15 @@ class CurriculumRunner:
 
     @property
     def metrics_path(self) -> Path:
-        return self.output_dir / "metrics.csv"
+        return self.output_dir / run_files.METRICS_FILE
 
     @property
     def policy_path(self) -> Path:
-        return self.output_dir / "policy.zip"
+        return self.output_dir / run_files.POLICY_FILE
 
     @property
     def teacher_path(self) -> Path:
-        return self.output_dir / finished.TEACHER_FILE
+        return self.output_dir / run_files.TEACHER_FILE
 
     def plan(self) -> StartPlan:
         """What running in this directory will do (start, resume, nothing), deciding by reading
@@ -206,10 +206,10 @@ class CurriculumRunner:
             self.learner.save(tmp, exclude=["replay_buffer"])
         with self._disk_errors(self.teacher_path):
             atomic.write_text(self.teacher_path, json.dumps(self.teacher.state_dict(), indent=1))
-        with self._disk_errors(self.output_dir / finished.MARKER_FILE):
-            finished.write_marker(self.output_dir, self.iterations, self.run_config)
+        with self._disk_errors(self.output_dir / run_files.MARKER_FILE):
+            run_files.write_marker(self.output_dir, self.iterations, self.run_config)
         # Finished: the final policy, teacher and metrics are what stays.
-        shutil.rmtree(self.output_dir / "checkpoints", ignore_errors=True)
+        shutil.rmtree(self.output_dir / run_files.CHECKPOINTS_DIR, ignore_errors=True)
 
     def end_iteration(self, env_steps: int) -> None:
         """Hand the iteration's episodes to the teacher, evaluate, and write one metrics row."""
@@ -253,7 +253,7 @@ class CurriculumRunner:
             "rows": self.rows,
             "wall_s": self._wall_offset + time.perf_counter() - self._start,
         }
-        with self._disk_errors(self.output_dir / "checkpoints"):
+        with self._disk_errors(self.output_dir / run_files.CHECKPOINTS_DIR):
             return write_checkpoint(
                 self.output_dir,
                 self.iteration,

@@ -7,7 +7,8 @@ import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+from rmsprl import CONF_DIR as CONF
+
 REPO = CONF.parent
 
 # A budget far below `quick`: a few hundred env steps, for smoke runs of the whole app.

@@ -13,15 +13,8 @@ from scipy import stats
 
 from rmsprl.analysis import figures
 from rmsprl.analysis.figures import EXPERIMENTS, Experiment, main, make_products
-from rmsprl.analysis.runs import (
-    FINISHED,
-    INCOMPLETE,
-    find_runs,
-    run_directory,
-    seed_quantiles,
-    welch_tests,
-)
-from rmsprl.finished import write_marker
+from rmsprl.analysis.runs import find_runs, seed_quantiles, welch_tests
+from rmsprl.run_files import FINISHED, INCOMPLETE, run_directory, write_marker
 
 
 def write_run(
@@ -184,3 +177,19 @@ def test_long_budget_takes_the_cases_numbers(case, compose_config):
     assert cfg.teacher.k_offset == long.k_offset and cfg.teacher.k_alpha == long.k_alpha
     assert cfg.env.max_episode_steps == long.max_episode_steps
     assert cfg.learner.learning_starts == long.learning_starts
+
+
+def test_the_curricula_are_drawn_against_each_runs_own_target(tmp_path):
+    """A protocol or an override changes the target: the figure takes it from the run's saved
+    config, not from conf/case/<case>.yaml (the narrow MuJoCo targets differ by protocol)."""
+    rows = [{"iteration": 1, "env_steps": 10, "teacher_mean_0": 0.0, "teacher_mean_1": 0.0}]
+    path = write_run(tmp_path, "two_door", "rm_sprl", 1, rows)
+    [run] = find_runs(tmp_path, "two_door", ["rm_sprl"], "quick", [1])
+    case_file = OmegaConf.load(figures.CONF_DIR / "case" / "two_door.yaml").target
+    assert figures.run_target("two_door", [run]).mean == list(case_file.mean)  # no saved target
+    OmegaConf.save(
+        {"case": {"target": {"mean": [3.0, -1.0], "covariance": [[0.5, 0.0], [0.0, 0.25]]}}},
+        path / "run_config.yaml",
+    )
+    target = figures.run_target("two_door", [run])
+    assert target.mean == [3.0, -1.0] and target.covariance == [[0.5, 0.0], [0.0, 0.25]]

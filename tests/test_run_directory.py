@@ -15,7 +15,7 @@ import pytest
 from conftest import CONF, TINY
 
 from rmsprl.__main__ import build_runner
-from rmsprl.analysis.runs import FAILED, FINISHED, read_metrics, run_status
+from rmsprl.run_files import FAILED, FINISHED, read_metrics, run_status
 from rmsprl.runner import TIMING_COLUMNS
 
 REPO = CONF.parent

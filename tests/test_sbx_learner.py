@@ -12,8 +12,8 @@ import pytest
 from conftest import CONF, TINY, run_app
 
 from rmsprl.__main__ import build_runner
-from rmsprl.analysis.runs import FINISHED, run_status
 from rmsprl.errors import ConfigError
+from rmsprl.run_files import FINISHED, run_status
 from rmsprl.runner import TIMING_COLUMNS
 from rmsprl.sbx_sac import SAC, flax_activation
 

@@ -15,9 +15,8 @@ from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import OmegaConf
 
-from rmsprl.analysis import sweep_report
 from rmsprl.analysis.sweep_report import Criterion, load_sweep, main, rank_settings
-from rmsprl.finished import write_marker
+from rmsprl.run_files import write_marker
 
 REPO = CONF.parent
 SWEEPS = REPO / "sweeps"
@@ -124,12 +123,6 @@ def test_slurm_launcher_takes_partition_time_cpus_and_memory():
         8,
     )
     assert launcher.max_num_timeout > 0  # a run that times out is requeued and resumes
-
-
-def test_the_app_and_the_report_name_the_same_failure_file():
-    from rmsprl.__main__ import FAILURE_FILE
-
-    assert sweep_report.FAILURE_FILE == FAILURE_FILE
 
 
 # --- A tiny grid through each sweeper and launcher -------------------------------------------

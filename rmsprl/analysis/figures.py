@@ -34,8 +34,8 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
+from rmsprl import CONF_DIR
 from rmsprl.analysis.runs import (
-    CONF,
     Run,
     final_values,
     find_runs,
@@ -44,6 +44,7 @@ from rmsprl.analysis.runs import (
 )
 from rmsprl.analysis.sweep_report import markdown_table
 from rmsprl.provenance import git_commit
+from rmsprl.run_files import saved_config
 
 log = logging.getLogger(__name__)
 
@@ -141,11 +142,36 @@ def curves(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) ->
     return f"![{exp.title}]({path.name})\n"
 
 
+@dataclass(frozen=True)
+class Target:
+    """The target context distribution a case's runs were made with."""
+
+    mean: list[float]
+    covariance: list[list[float]]
+
+
+def run_target(case: str, runs: Sequence[Run]) -> Target:
+    """The target of ``runs``, from each run's own saved config (a protocol or an override may
+    have changed the case file's); the case file's when no run has a readable config."""
+    targets = []
+    for r in runs:
+        config = saved_config(r.path)
+        node = (config or {}).get("case", {}).get("target")
+        if isinstance(node, dict) and "mean" in node and "covariance" in node:
+            targets.append(Target(list(node["mean"]), [list(row) for row in node["covariance"]]))
+    if not targets:
+        node = OmegaConf.load(CONF_DIR / "case" / f"{case}.yaml").target
+        return Target(list(node.mean), [list(row) for row in node.covariance])
+    if any(t != targets[0] for t in targets):
+        log.warning("%s: the runs have different targets; drawing the first run's", case)
+    return targets[0]
+
+
 def curricula(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
     """Per case: the curricula's mean and variance per coordinate over iterations, target dashed."""
     parts = []
     for panel, case in zip("abcdefgh", exp.cases, strict=False):
-        target = OmegaConf.load(CONF / "case" / f"{case}.yaml").target
+        target = run_target(case, runs[case])
         dim = len(target.mean)
         fig, axes = plt.subplots(2, dim, figsize=(4.2 * dim, 6.6), squeeze=False)
         with_variance = [_with_variance(r, dim) for r in runs[case]]
@@ -271,7 +297,7 @@ def final_table(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Pat
 def final_means(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
     """Table 5: per seed, the mean of the final iteration's context distribution."""
     (case,) = exp.cases
-    target = OmegaConf.load(CONF / "case" / f"{case}.yaml").target
+    target = run_target(case, runs[case])
     dim = len(target.mean)
     rows = []
     for teacher in exp.teachers:
@@ -459,7 +485,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(
             f"experiments: unknown {', '.join(unknown)}; allowed: {', '.join(EXPERIMENTS)}"
         )
-    budgets = sorted(p.stem for p in (CONF / "budget").glob("*.yaml"))
+    budgets = sorted(p.stem for p in (CONF_DIR / "budget").glob("*.yaml"))
     if args.budget not in budgets:
         parser.error(f"--budget: {args.budget!r} is not one of {', '.join(budgets)}")
     if args.seeds < 1:

@@ -1,62 +1,36 @@
-"""Finished runs read back: where a run lives, whether it finished, and statistics across seeds.
+"""Finished runs read back as a method's seeds, and statistics across seeds.
 
 A single run (``python -m rmsprl …``) and a multirun (``python -m rmsprl -m …``) write to the
-same place, ``outputs/<case>/<teacher>/<budget>/seed<seed>[/<other overrides>]`` (``hydra.run``
-and ``hydra.sweep`` in ``conf/config.yaml``), so figures and tables find runs by what they are,
-whichever command made them.
+same place, ``outputs/<case>/<teacher>/<budget>/seed<seed>[/<other overrides>]``
+(:func:`rmsprl.run_files.run_directory`), so figures and tables find runs by what they are,
+whichever command made them; whether a run finished is :func:`rmsprl.run_files.run_status`.
 """
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from omegaconf import OmegaConf
 from scipy import stats
 
-from rmsprl import finished
-from rmsprl.checkpoint import latest_checkpoint
-
-PROVENANCE_FILE = "provenance.json"  # rmsprl.__main__.PROVENANCE_FILE
+from rmsprl.run_files import (
+    FAILURE_FILE,
+    FINISHED,
+    METRICS_FILE,
+    MISSING,
+    provenance_commit,
+    read_metrics,
+    run_directory,
+    run_status,
+)
 
 log = logging.getLogger(__name__)
-
-CONF = Path(__file__).resolve().parents[2] / "conf"
-FINISHED, INCOMPLETE, FAILED, MISSING = "finished", "incomplete", "failed", "missing"
-# Written in a run directory by rmsprl.__main__ when the run fails (its FAILURE_FILE).
-FAILURE_FILE = "failure.json"
-
-
-def excluded_override_keys() -> frozenset[str]:
-    """The overrides that are not part of a run directory's suffix (they are in its path)."""
-    cfg = OmegaConf.load(CONF / "config.yaml")
-    return frozenset(cfg.hydra.job.config.override_dirname.exclude_keys)
-
-
-def override_suffix(overrides: Iterable[str]) -> str:
-    """The run directory's last part for these overrides, as Hydra's ``override_dirname``.
-
-    Hydra sorts the overrides' text and joins it with commas, leaving out the excluded keys.
-    """
-    excluded = excluded_override_keys()
-    kept = sorted(o for o in overrides if o.split("=", 1)[0].lstrip("+~") not in excluded)
-    return ",".join(kept)
-
-
-def run_directory(
-    root: Path, case: str, teacher: str, budget: str, seed: int, overrides: Sequence[str] = ()
-) -> Path:
-    """Where ``python -m rmsprl case=<case> teacher=<teacher> budget=<budget> seed=<seed>`` runs."""
-    path = root / case / teacher / budget / f"seed{seed}"
-    suffix = override_suffix(overrides)
-    return path / suffix if suffix else path
 
 
 @dataclass
@@ -77,62 +51,10 @@ class Run:
         return self.status == FINISHED
 
 
-def expected_iterations(job_dir: Path) -> int | None:
-    """The run's ``runner.iterations``, from the config Hydra saved beside it."""
-    try:
-        value = OmegaConf.select(
-            OmegaConf.load(job_dir / ".hydra" / "config.yaml"), "runner.iterations"
-        )
-        return int(value)
-    except Exception as err:  # any unreadable config: the job counts as incomplete
-        log.warning("%s: cannot read runner.iterations from .hydra/config.yaml (%s)", job_dir, err)
-        return None
-
-
-def read_metrics(path: Path) -> pd.DataFrame | None:
-    """``metrics.csv`` at ``path``, or None when it is absent or unreadable."""
-    if not path.exists():
-        return None
-    try:
-        return pd.read_csv(path)
-    except (pd.errors.EmptyDataError, pd.errors.ParserError) as err:
-        log.warning("%s: unreadable (%s)", path, err)
-        return None
-
-
-def run_status(job_dir: Path, metrics: pd.DataFrame | None) -> tuple[str, str]:
-    """Failed (``failure.json``, or final files that are not those its marker names),
-    finished (:mod:`rmsprl.finished`: the marker and every file it names, intact) or
-    incomplete, with why it failed or how far it got."""
-    failure = job_dir / FAILURE_FILE
-    if failure.exists():
-        try:
-            record = json.loads(failure.read_text())
-            return FAILED, f"exit {record.get('exit_code')}: {record.get('error')}"
-        except (OSError, ValueError):
-            return FAILED, f"{FAILURE_FILE} unreadable"
-    try:
-        marker = finished.read_marker(job_dir)
-    except finished.MarkerError as err:
-        return FAILED, f"damaged: {err}"
-    if marker is not None:
-        problem = finished.marker_problem(job_dir, marker)
-        return (FINISHED, "") if problem is None else (FAILED, f"damaged: {problem}")
-    iterations = expected_iterations(job_dir)
-    rows = 0 if metrics is None else len(metrics)
-    legacy = (job_dir / finished.POLICY_FILE).exists() and latest_checkpoint(job_dir) is None
-    if legacy and iterations is not None:  # finished before markers existed
-        problem = finished.legacy_problem(job_dir, iterations)
-        return (FINISHED, "") if problem is None else (FAILED, f"damaged: {problem}")
-    return INCOMPLETE, f"{rows} of {iterations} iterations"
-
-
 def read_run(path: Path, case: str, teacher: str, seed: int) -> Run:
     """The run in ``path`` (see :func:`run_status`); missing when it has no metrics yet."""
-    metrics = read_metrics(path / "metrics.csv")
-    commit = None
-    if (path / PROVENANCE_FILE).exists():
-        commit = json.loads((path / PROVENANCE_FILE).read_text()).get("commit")
+    metrics = read_metrics(path / METRICS_FILE)
+    commit = provenance_commit(path)
     if (metrics is None or metrics.empty) and not (path / FAILURE_FILE).exists():
         return Run(case, teacher, seed, path, MISSING, pd.DataFrame(), commit=commit)
     status, detail = run_status(path, metrics)

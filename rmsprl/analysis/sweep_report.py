@@ -16,7 +16,7 @@ ranking and writes, under ``<sweep>/report/``:
 A job is *failed* when its directory holds ``failure.json`` (written by ``rmsprl`` when a run
 stops on bad input, a run error or an exception) or final files that are not the ones its
 ``finished.json`` names, *finished* when its ``finished.json`` and every file it names are
-intact (``rmsprl.finished``), and *incomplete* otherwise (still running, or killed — rerunning
+intact (``rmsprl.run_files``), and *incomplete* otherwise (still running, or killed — rerunning
 the sweep resumes it).
 """
 
@@ -37,15 +37,22 @@ import pandas as pd
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf
 
-from rmsprl.analysis.runs import FAILED, FINISHED, INCOMPLETE, read_metrics, run_status
-from rmsprl.analysis.runs import FAILURE_FILE as FAILURE_FILE  # the file a failed job leaves
+from rmsprl import CONF_DIR
+from rmsprl.run_files import (
+    FAILED,
+    FINISHED,
+    HYDRA_DIR,
+    INCOMPLETE,
+    METRICS_FILE,
+    read_metrics,
+    run_status,
+)
 
 log = logging.getLogger(__name__)
 
 SEED_KEY = "seed"
 # Overrides that change no result: not part of a setting.
 IGNORED_KEYS = frozenset({"runner.progress_bar"})
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 
 
 class SweepReportError(Exception):
@@ -86,7 +93,7 @@ class Sweep:
 
 def find_jobs(root: Path) -> list[Path]:
     """Every job directory under ``root``: a directory with Hydra's ``.hydra/overrides.yaml``."""
-    found = (p.parent.parent for p in root.rglob("overrides.yaml") if p.parent.name == ".hydra")
+    found = (p.parent.parent for p in root.rglob("overrides.yaml") if p.parent.name == HYDRA_DIR)
     return sorted(p for p in found if ".submitit" not in p.relative_to(root).parts)
 
 
@@ -109,7 +116,7 @@ def load_sweep(root: str | Path) -> Sweep:
         raise SweepReportError(f"{root}: not a directory")
     jobs, tables, keys = [], [], {}
     for job_dir in find_jobs(root):
-        hydra_dir = job_dir / ".hydra"
+        hydra_dir = job_dir / HYDRA_DIR
         overrides = parse_overrides(
             OmegaConf.to_container(OmegaConf.load(hydra_dir / "overrides.yaml"))
         )
@@ -117,7 +124,7 @@ def load_sweep(root: str | Path) -> Sweep:
             OmegaConf.load(hydra_dir / "hydra.yaml"), "hydra.runtime.choices"
         )
         choices = {} if choices is None else OmegaConf.to_container(choices)
-        metrics = read_metrics(job_dir / "metrics.csv")
+        metrics = read_metrics(job_dir / METRICS_FILE)
         status, error = run_status(job_dir, metrics)
         name = job_dir.relative_to(root).as_posix()
         label = setting_label(overrides)
@@ -285,7 +292,7 @@ def best_config(sweep: Sweep, setting: str, out_dir: Path) -> str:
     """
     jobs = sweep.jobs
     job = jobs[(jobs.setting == setting) & (jobs.status == FINISHED)].iloc[0]
-    hydra_dir = sweep.root / job.job / ".hydra"
+    hydra_dir = sweep.root / job.job / HYDRA_DIR
     lines = OmegaConf.to_container(OmegaConf.load(hydra_dir / "overrides.yaml"))
     groups = OmegaConf.select(OmegaConf.load(hydra_dir / "hydra.yaml"), "hydra.runtime.choices")
     groups = {} if groups is None else OmegaConf.to_container(groups)

@@ -17,9 +17,10 @@ from typing import Any
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
+from rmsprl import CONF_DIR
+
 log = logging.getLogger(__name__)
 
-CONF = Path(__file__).resolve().parents[2] / "conf"
 CASES = {"two_door": "Case-1", "swimmer": "Case-2", "halfcheetah": "Case-3"}
 SELF_PACED = {"rm_sprl": "RM-guided SPRL", "intermediate_sprl": "Intermediate SPRL", "spdl": "SPDL"}
 
@@ -31,7 +32,7 @@ def load(case: str, teacher: str = "rm_sprl") -> DictConfig:
     published code differs (README, "Two protocols") the default protocol runs other values.
     """
     overrides = [f"case={case}", f"teacher={teacher}", "budget=paper", "protocol=paper"]
-    with initialize_config_dir(config_dir=str(CONF), version_base=None):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
         return compose("config", overrides=overrides)
 
 

@@ -1,0 +1,245 @@
+"""The run directory's files: their names, where a run's directory is, and reading a run back.
+
+This module owns the layout of a run directory; the runner, the entry point, the start checks
+(:mod:`rmsprl.run_directory`), the checkpoints and the reports (:mod:`rmsprl.analysis`) take
+the names and the decisions from here. It needs only the standard library, PyYAML and pandas,
+so the reports read runs without importing any training code.
+
+``finished.json`` is the one marker that says a directory holds a finished run. Written last,
+after the final files (``metrics.csv``, ``policy.zip``, ``teacher.json``) are in place and on
+the disk, it names each of them with its size and sha256, the number of iterations and the
+config the run was made with. A run is finished when its marker is readable and every file it
+names is still the file that was written; anything else is visibly not finished
+(:func:`run_status`). Runs finished before the marker existed hold ``policy.zip`` and no
+checkpoint; they count as finished when their files pass :func:`legacy_problem`'s checks (the
+next start writes their marker).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import zipfile
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import yaml
+
+from rmsprl import CONF_DIR, atomic
+
+log = logging.getLogger(__name__)
+
+METRICS_FILE = "metrics.csv"  # one row per iteration (rmsprl.runner)
+POLICY_FILE = "policy.zip"  # the final learner, SB3's format
+TEACHER_FILE = "teacher.json"  # the final teacher's state
+MARKER_FILE = "finished.json"  # written last: the run is finished
+RUN_CONFIG_FILE = "run_config.yaml"  # the resolved config, written at the first start
+PROVENANCE_FILE = "provenance.json"  # the commit that started the run
+FAILURE_FILE = "failure.json"  # why the last attempt failed
+CHECKPOINTS_DIR = "checkpoints"  # rmsprl.checkpoint: iteration_<k>/ each
+CHECKPOINT_PREFIX = "iteration_"
+HYDRA_DIR = ".hydra"  # config.yaml, hydra.yaml, overrides.yaml (rmsprl.hydra_run)
+FINAL_FILES = (METRICS_FILE, POLICY_FILE, TEACHER_FILE)
+# What a run writes; a directory holding none of these holds no run.
+RUN_FILES = (RUN_CONFIG_FILE, MARKER_FILE, *FINAL_FILES, CHECKPOINTS_DIR)
+FORMAT_VERSION = 1
+# What every model SB3 saves holds (``BaseAlgorithm.save``); sbx's SAC keeps its parameters in
+# ``data`` and writes no ``policy.pth``.
+_SB3_MEMBERS = {"data"}
+FINISHED, INCOMPLETE, FAILED, MISSING = "finished", "incomplete", "failed", "missing"
+
+
+# ------------------------------------------------------------------ where a run's directory is
+
+
+def excluded_override_keys() -> frozenset[str]:
+    """The overrides that are not part of a run directory's suffix (they are in its path)."""
+    config = yaml.safe_load((CONF_DIR / "config.yaml").read_text())
+    return frozenset(config["hydra"]["job"]["config"]["override_dirname"]["exclude_keys"])
+
+
+def override_suffix(overrides: Iterable[str]) -> str:
+    """The run directory's last part for these overrides, as Hydra's ``override_dirname``.
+
+    Hydra sorts the overrides' text and joins it with commas, leaving out the excluded keys.
+    """
+    excluded = excluded_override_keys()
+    kept = sorted(o for o in overrides if o.split("=", 1)[0].lstrip("+~") not in excluded)
+    return ",".join(kept)
+
+
+def run_directory(
+    root: Path, case: str, teacher: str, budget: str, seed: int, overrides: Sequence[str] = ()
+) -> Path:
+    """Where ``python -m rmsprl case=<case> teacher=<teacher> budget=<budget> seed=<seed>`` runs
+    (``hydra.run.dir`` in ``conf/config.yaml``, with ``root`` for ``outputs``)."""
+    path = root / case / teacher / budget / f"seed{seed}"
+    suffix = override_suffix(overrides)
+    return path / suffix if suffix else path
+
+
+def checkpoint_directories(run_dir: Path) -> list[Path]:
+    """The complete checkpoints of ``run_dir``, oldest first (temporary ones are not)."""
+    root = Path(run_dir) / CHECKPOINTS_DIR
+    if not root.is_dir():
+        return []
+    return sorted(p for p in root.iterdir() if p.is_dir() and p.name.startswith(CHECKPOINT_PREFIX))
+
+
+# ------------------------------------------------------------------------- reading a run back
+
+
+def read_metrics(path: Path) -> pd.DataFrame | None:
+    """``metrics.csv`` at ``path``, or None when it is absent or unreadable."""
+    if not path.exists():
+        return None
+    try:
+        return pd.read_csv(path)
+    except (pd.errors.EmptyDataError, pd.errors.ParserError) as err:
+        log.warning("%s: unreadable (%s)", path, err)
+        return None
+
+
+def saved_config(run_dir: Path) -> dict[str, Any] | None:
+    """The config the run was made with: ``run_config.yaml`` (resolved), else Hydra's
+    ``.hydra/config.yaml`` (as composed); None when neither is readable."""
+    for path in (run_dir / RUN_CONFIG_FILE, run_dir / HYDRA_DIR / "config.yaml"):
+        try:
+            config = yaml.safe_load(path.read_text())
+        except (OSError, yaml.YAMLError):
+            continue
+        if isinstance(config, dict):
+            return config
+    return None
+
+
+def expected_iterations(run_dir: Path) -> int | None:
+    """The run's ``runner.iterations``, from its saved config."""
+    try:
+        return int(saved_config(run_dir)["runner"]["iterations"])  # type: ignore[index]
+    except (TypeError, KeyError, ValueError) as err:  # the job counts as incomplete
+        log.warning("%s: cannot read runner.iterations from its config (%r)", run_dir, err)
+        return None
+
+
+def run_status(run_dir: Path, metrics: pd.DataFrame | None) -> tuple[str, str]:
+    """Failed (``failure.json``, or final files that are not those its marker names),
+    finished (the marker and every file it names, intact) or incomplete, with why it failed
+    or how far it got."""
+    failure = run_dir / FAILURE_FILE
+    if failure.exists():
+        try:
+            record = json.loads(failure.read_text())
+            return FAILED, f"exit {record.get('exit_code')}: {record.get('error')}"
+        except (OSError, ValueError):
+            return FAILED, f"{FAILURE_FILE} unreadable"
+    try:
+        marker = read_marker(run_dir)
+    except MarkerError as err:
+        return FAILED, f"damaged: {err}"
+    if marker is not None:
+        problem = marker_problem(run_dir, marker)
+        return (FINISHED, "") if problem is None else (FAILED, f"damaged: {problem}")
+    iterations = expected_iterations(run_dir)
+    rows = 0 if metrics is None else len(metrics)
+    legacy = (run_dir / POLICY_FILE).exists() and not checkpoint_directories(run_dir)
+    if legacy and iterations is not None:  # finished before markers existed
+        problem = legacy_problem(run_dir, iterations)
+        return (FINISHED, "") if problem is None else (FAILED, f"damaged: {problem}")
+    return INCOMPLETE, f"{rows} of {iterations} iterations"
+
+
+def provenance_commit(run_dir: Path) -> str | None:
+    """The commit of the code that started the run, if it was recorded."""
+    try:
+        return json.loads((run_dir / PROVENANCE_FILE).read_text()).get("commit")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+# ---------------------------------------------------------------------- the finished marker
+
+
+class MarkerError(ValueError):
+    """``finished.json`` exists but cannot be read as a marker (damaged or foreign)."""
+
+
+def write_marker(run_dir: Path, iterations: int, config: dict[str, Any]) -> None:
+    """Record the final files as they are now; call once they are written and fsynced."""
+    marker = {
+        "version": FORMAT_VERSION,
+        "iterations": iterations,
+        "config": config,
+        "files": {name: atomic.file_record(run_dir / name) for name in FINAL_FILES},
+    }
+    atomic.write_text(run_dir / MARKER_FILE, json.dumps(marker, indent=1) + "\n")
+
+
+def read_marker(run_dir: Path) -> dict[str, Any] | None:
+    """The marker of ``run_dir``, None when there is none; :class:`MarkerError` if unreadable."""
+    path = run_dir / MARKER_FILE
+    if not path.exists():
+        return None
+    try:
+        marker = json.loads(path.read_text())
+    except (OSError, ValueError) as err:
+        raise MarkerError(f"{MARKER_FILE} is unreadable ({type(err).__name__})") from None
+    if (
+        not isinstance(marker, dict)
+        or marker.get("version") != FORMAT_VERSION
+        or not isinstance(marker.get("files"), dict)
+        or set(marker["files"]) != set(FINAL_FILES)
+        or not isinstance(marker.get("config"), dict)
+        or not isinstance(marker.get("iterations"), int)
+    ):
+        raise MarkerError(f"{MARKER_FILE} is not a version-{FORMAT_VERSION} rmsprl marker")
+    return marker
+
+
+def marker_problem(run_dir: Path, marker: dict[str, Any]) -> str | None:
+    """Why the final files of ``run_dir`` are not those ``marker`` names, or None."""
+    for name in FINAL_FILES:
+        problem = atomic.mismatch(run_dir / name, marker["files"][name])
+        if problem is not None:
+            return f"{name}: {problem}"
+    return None
+
+
+def legacy_problem(run_dir: Path, iterations: int) -> str | None:
+    """For a run finished before markers existed: why its final files are not whole, or None.
+
+    Whole means: ``metrics.csv`` parses and holds exactly the rows of iterations 1..N,
+    ``policy.zip`` is a zip archive whose members pass their CRC checks, and ``teacher.json``
+    is a JSON object.
+    """
+    try:
+        with (run_dir / METRICS_FILE).open(newline="") as f:
+            reader = csv.DictReader(f)
+            rows = list(reader)
+        numbers = [row.get("iteration") for row in rows]
+        if numbers != [str(k) for k in range(1, iterations + 1)]:
+            return f"{METRICS_FILE}: {len(rows)} rows, not the rows of iterations 1..{iterations}"
+        if any(None in row or None in row.values() for row in rows):
+            return f"{METRICS_FILE}: a row has another number of fields than the header"
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        return f"{METRICS_FILE}: unreadable ({type(err).__name__})"
+    try:
+        with zipfile.ZipFile(run_dir / POLICY_FILE) as archive:
+            bad = archive.testzip()
+            # A cut archive can still open as the zip of its last member (a .pth is a zip).
+            missing = sorted(_SB3_MEMBERS - set(archive.namelist()))
+        if bad is not None:
+            return f"{POLICY_FILE}: the member {bad} is damaged"
+        if missing:
+            return f"{POLICY_FILE}: not a readable zip archive of an SB3 model (no {missing[0]})"
+    except (OSError, zipfile.BadZipFile) as err:
+        return f"{POLICY_FILE}: not a readable zip archive ({type(err).__name__})"
+    try:
+        if not isinstance(json.loads((run_dir / TEACHER_FILE).read_text()), dict):
+            return f"{TEACHER_FILE}: not a JSON object"
+    except (OSError, ValueError) as err:
+        return f"{TEACHER_FILE}: unreadable ({type(err).__name__})"
+    return None
