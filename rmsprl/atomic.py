@@ -43,6 +43,26 @@ def _remove(path: Path) -> None:
         path.unlink(missing_ok=True)
 
 
+class WriteError(OSError):
+    """A write of ``path`` failed (a full or read-only disk, …): the OS error, with the file of
+    the run directory it was writing, so that one place can say what survives."""
+
+    def __init__(self, path: Path, cause: OSError) -> None:
+        super().__init__(cause.errno, cause.strerror or str(cause))
+        self.path = Path(path)
+
+
+@contextlib.contextmanager
+def writing(path: Path) -> Iterator[None]:
+    """Report an OS error raised inside as a :class:`WriteError` of ``path``."""
+    try:
+        yield
+    except WriteError:
+        raise
+    except OSError as err:
+        raise WriteError(path, err) from err
+
+
 @contextlib.contextmanager
 def replacing(path: Path) -> Iterator[Path]:
     """Yield the temporary path to write ``path``'s new content to; then make it ``path``.

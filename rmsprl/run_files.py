@@ -20,6 +20,7 @@ from __future__ import annotations
 import csv
 import json
 import logging
+import math
 import zipfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -32,7 +33,7 @@ from rmsprl import CONF_DIR, atomic
 
 log = logging.getLogger(__name__)
 
-METRICS_FILE = "metrics.csv"  # one row per iteration (rmsprl.runner)
+METRICS_FILE = "metrics.csv"  # one row per iteration (MetricsWriter, below)
 POLICY_FILE = "policy.zip"  # the final learner, SB3's format
 TEACHER_FILE = "teacher.json"  # the final teacher's state
 MARKER_FILE = "finished.json"  # written last: the run is finished
@@ -87,6 +88,102 @@ def checkpoint_directories(run_dir: Path) -> list[Path]:
     if not root.is_dir():
         return []
     return sorted(p for p in root.iterdir() if p.is_dir() and p.name.startswith(CHECKPOINT_PREFIX))
+
+
+# ----------------------------------------------------------------------- metrics.csv, written
+
+BASE_COLUMNS = (
+    "iteration",
+    "env_steps",
+    "wall_s",
+    "n_episodes",
+    "train_return",
+    "train_success",
+    "eval_success",
+    "eval_return",
+    "kl_to_target",
+    "alpha",
+    "update_ok",
+    "failed_updates",
+    "skipped_updates",
+    "teacher_update_s",
+    "eval_s",
+)
+# Wall-clock columns: they vary run to run; everything else is a function of config and seed.
+TIMING_COLUMNS = ("wall_s", "teacher_update_s", "eval_s")
+
+
+def metric_columns(context_dim: int) -> list[str]:
+    """The header of ``metrics.csv`` for a context space of ``context_dim`` coordinates (a
+    teacher's own diagnostics follow these)."""
+    per_coordinate = [f"teacher_mean_{i}" for i in range(context_dim)]
+    per_coordinate += [f"teacher_std_{i}" for i in range(context_dim)]
+    return [*BASE_COLUMNS, *per_coordinate]
+
+
+class MetricsWriter:
+    """``metrics.csv``, one row per iteration, as SB3's ``CSVOutputFormat`` writes its file.
+
+    Opening writes the header and ``rows`` (those of a resumed run) atomically; each
+    :meth:`write` appends one row and flushes it; :meth:`rewrite` replaces the whole file
+    atomically and durably (the final file of a run). A value that is not a finite number, or a
+    column a row does not have, is an empty field. Write errors are :class:`atomic.WriteError`
+    naming the file.
+    """
+
+    def __init__(self, path: Path, columns: Sequence[str], rows: Iterable[dict] = ()) -> None:
+        self.path = Path(path)
+        self.columns = list(columns)
+        self.rewrite(rows)
+        with atomic.writing(self.path):
+            self._file = self.path.open("a", newline="")
+        self._writer = self._dict_writer(self._file)
+
+    def write(self, row: dict[str, Any]) -> None:
+        with atomic.writing(self.path):
+            self._writer.writerow(_csv_row(row))
+            self._file.flush()
+
+    def rewrite(self, rows: Iterable[dict[str, Any]]) -> None:
+        with (
+            atomic.writing(self.path),
+            atomic.replacing(self.path) as tmp,
+            tmp.open("w", newline="") as f,
+        ):
+            writer = self._dict_writer(f)
+            writer.writeheader()
+            writer.writerows(_csv_row(row) for row in rows)
+
+    def close(self) -> None:
+        if hasattr(self, "_file"):
+            self._file.close()
+
+    def _dict_writer(self, f: Any) -> csv.DictWriter:
+        return csv.DictWriter(f, self.columns, restval="", extrasaction="ignore")
+
+
+def _csv_row(row: dict[str, Any]) -> dict[str, Any]:
+    return {k: "" if _non_finite(v) else v for k, v in row.items()}
+
+
+def _non_finite(value: Any) -> bool:
+    return isinstance(value, float) and not math.isfinite(value)
+
+
+def read_rows(path: Path) -> list[dict[str, int | float]]:
+    """The rows of the ``metrics.csv`` at ``path`` as numbers (empty fields left out), as the
+    runner returns them; [] when there is no file."""
+    if not path.exists():
+        return []
+    with path.open(newline="") as f:
+        return [{k: _number(v) for k, v in row.items() if v != ""} for row in csv.DictReader(f)]
+
+
+def _number(text: str) -> int | float:
+    try:
+        return int(text)
+    except ValueError:
+        return float(text)
 
 
 # ------------------------------------------------------------------------- reading a run back

@@ -11,7 +11,7 @@ import pytest
 from conftest import CONF, TINY, run_app
 
 from rmsprl.__main__ import RunFailed, build_runner, check
-from rmsprl.runner import TIMING_COLUMNS, metric_columns
+from rmsprl.run_files import TIMING_COLUMNS, metric_columns
 from rmsprl.teachers import ALPGMMTeacher, DefaultTeacher, GoalGANTeacher, SelfPacedTeacher
 
 TEACHERS = sorted(p.stem for p in (CONF / "teacher").glob("*.yaml"))

@@ -15,7 +15,7 @@ from conftest import CONF, TINY
 from rmsprl.__main__ import build_runner
 from rmsprl.checkpoint import latest_checkpoint, read_checkpoint
 from rmsprl.errors import RunError
-from rmsprl.runner import TIMING_COLUMNS
+from rmsprl.run_files import TIMING_COLUMNS
 
 REPO = CONF.parent
 # 203 is not a multiple of SAC's train_freq (5), like the paper's 16384: iteration
@@ -40,23 +40,21 @@ def reference(compose_config, tmp_path_factory) -> list[dict]:
     return read_metrics(run_dir)
 
 
-def interrupt_after(runner, iteration: int, fault=KeyboardInterrupt):
-    """Make ``runner`` raise ``fault`` right after iteration ``iteration``'s row is written."""
-    end_iteration = runner.end_iteration
+def interrupt_after(iteration: int, fault=KeyboardInterrupt):
+    """A row writer that raises ``fault`` right after iteration ``iteration``'s row is written
+    (``runner.run(writers=[...])``), before its checkpoint."""
 
-    def wrapped(steps):
-        end_iteration(steps)
-        if runner.iteration == iteration:
+    def interrupt(row):
+        if row["iteration"] == iteration:
             raise fault
 
-    runner.end_iteration = wrapped
+    return [interrupt]
 
 
 def test_interrupted_run_resumes_to_the_same_rows_and_values(compose_config, tmp_path, reference):
     runner = build_runner(compose_config(*RESUMABLE), tmp_path)
-    interrupt_after(runner, 4)
     with pytest.raises(KeyboardInterrupt):
-        runner.run()
+        runner.run(writers=interrupt_after(4))
     # Killed after iteration 4's row, before its checkpoint: the newest is iteration 3, and
     # only two are kept.
     names = sorted(p.name for p in (tmp_path / "checkpoints").iterdir())
@@ -121,9 +119,8 @@ def test_a_different_config_in_the_same_directory_is_refused(tmp_path):
 
 def test_corrupt_checkpoint_gets_one_line_and_nothing_is_lost(compose_config, tmp_path):
     runner = build_runner(compose_config(*RESUMABLE), tmp_path)
-    interrupt_after(runner, 3)
     with pytest.raises(KeyboardInterrupt):
-        runner.run()
+        runner.run(writers=interrupt_after(3))
     newest = latest_checkpoint(tmp_path)
     state = newest / "state.pkl"
     state.write_bytes(state.read_bytes()[:100])
@@ -203,16 +200,13 @@ def test_disk_fault_stops_clearly_and_keeps_the_last_checkpoint(
     reference_buffer_5000 = read_metrics(tmp_path / "reference")
     runner = build_runner(compose_config(*overrides), run_dir)
     # After iteration 3's row the disk fails: iteration 3's checkpoint cannot be written.
-    end_iteration = runner.end_iteration
 
-    def failing(steps):
-        end_iteration(steps)
-        if runner.iteration == 3:
+    def failing(row):
+        if row["iteration"] == 3:
             fault(small_filesystem)
 
-    runner.end_iteration = failing
     with pytest.raises(RunError) as err:
-        runner.run()
+        runner.run(writers=[failing])
     message = str(err.value)
     assert "\n" not in message
     assert "the last complete checkpoint, iteration_000002, is intact" in message
@@ -233,9 +227,8 @@ def test_a_mujoco_run_resumes_mid_episode_to_the_same_values(compose_config, tmp
     ]
     build_runner(compose_config(*overrides), tmp_path / "reference").run()
     runner = build_runner(compose_config(*overrides), tmp_path / "run")
-    interrupt_after(runner, 3)
     with pytest.raises(KeyboardInterrupt):
-        runner.run()
+        runner.run(writers=interrupt_after(3))
     build_runner(compose_config(*overrides), tmp_path / "run").run()
     assert read_metrics(tmp_path / "run") == read_metrics(tmp_path / "reference")
 
