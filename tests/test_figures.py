@@ -1,4 +1,5 @@
-"""Figures and tables from runs: finding runs, statistics across seeds, products, the report."""
+"""Figures and tables from runs: finding runs, statistics across seeds, plots, launching,
+products, the report."""
 
 from __future__ import annotations
 
@@ -9,11 +10,14 @@ import pandas as pd
 import pytest
 from conftest import TINY
 from omegaconf import OmegaConf
-from scipy import stats
+from scipy import stats as scipy_stats
 
-from rmsprl.analysis import figures
+from rmsprl import CONF_DIR
+from rmsprl.analysis import figures, plots, stats
 from rmsprl.analysis.figures import EXPERIMENTS, Experiment, main, make_products
-from rmsprl.analysis.runs import find_runs, seed_quantiles, welch_tests
+from rmsprl.analysis.launch import run_command
+from rmsprl.analysis.runs import find_runs, run_target, seed_quantiles
+from rmsprl.analysis.stats import welch_tests
 from rmsprl.run_files import FINISHED, INCOMPLETE, run_directory, write_marker
 
 
@@ -82,7 +86,7 @@ def test_quantiles_finals_and_welch_use_finished_runs_only(tmp_path):
         r.teacher: r
         for r in welch_tests({"rm_sprl": list(finals), "d": [0.1, 0.3, 0.2]}, "rm_sprl")
     }
-    expected = stats.ttest_ind(finals, [0.1, 0.3, 0.2], equal_var=False)
+    expected = scipy_stats.ttest_ind(finals, [0.1, 0.3, 0.2], equal_var=False)
     assert results["d"].t == pytest.approx(expected.statistic)
     assert results["d"].p == pytest.approx(expected.pvalue)
     assert results["rm_sprl"].note == "reference"
@@ -185,11 +189,79 @@ def test_the_curricula_are_drawn_against_each_runs_own_target(tmp_path):
     rows = [{"iteration": 1, "env_steps": 10, "teacher_mean_0": 0.0, "teacher_mean_1": 0.0}]
     path = write_run(tmp_path, "two_door", "rm_sprl", 1, rows)
     [run] = find_runs(tmp_path, "two_door", ["rm_sprl"], "quick", [1])
-    case_file = OmegaConf.load(figures.CONF_DIR / "case" / "two_door.yaml").target
-    assert figures.run_target("two_door", [run]).mean == list(case_file.mean)  # no saved target
+    case_file = OmegaConf.load(CONF_DIR / "case" / "two_door.yaml").target
+    assert run_target("two_door", [run]).mean == list(case_file.mean)  # no saved target
     OmegaConf.save(
         {"case": {"target": {"mean": [3.0, -1.0], "covariance": [[0.5, 0.0], [0.0, 0.25]]}}},
         path / "run_config.yaml",
     )
-    target = figures.run_target("two_door", [run])
+    target = run_target("two_door", [run])
     assert target.mean == [3.0, -1.0] and target.covariance == [[0.5, 0.0], [0.0, 0.25]]
+
+
+def test_the_statistics_over_arrays():
+    values = [0.4, 0.8, 0.5, 0.1]
+    assert stats.median_iqr(values) == pytest.approx(
+        (np.median(values), np.quantile(values, 0.25), np.quantile(values, 0.75))
+    )
+    assert stats.nan_median([3.0, np.nan, 1.0]) == 2.0
+    assert np.isnan(stats.nan_median([np.nan, np.nan]))
+    kl = [1.0, np.nan, 0.005, 0.2, 0.001]
+    assert stats.first_at_or_below([1, 2, 3, 4, 5], kl, 0.01) == 3
+    assert np.isnan(stats.first_at_or_below([1, 2], [np.nan, 0.5], 0.01))
+    t, p, note = stats.welch_test(values, [0.1, 0.3, 0.2])
+    expected = scipy_stats.ttest_ind(values, [0.1, 0.3, 0.2], equal_var=False)
+    assert (t, p, note) == (pytest.approx(expected.statistic), pytest.approx(expected.pvalue), "")
+    assert stats.welch_test([1.0, 1.0], [2.0, 2.0])[2] == "both constant, different values"
+
+
+def test_each_plot_draws_on_the_axes_it_is_given_or_a_new_one(tmp_path):
+    styles = plots.method_styles({"a": "Method A", "b": "Method B"})
+    assert (styles["a"].label, styles["b"].linestyle, styles["b"].marker) == ("Method A", "--", "s")
+    ax = plots.plot_band([1, 2, 3], [0.5, 0.6, 0.7], [0.4, 0.5, 0.6], [0.6, 0.7, 0.8], styles["a"])
+    assert [line.get_label() for line in ax.get_lines()] == ["Method A"]
+    quantiles = pd.DataFrame(
+        {
+            "teacher": ["a", "a"],
+            "x": [1, 2],
+            "median": [1.0, 2.0],
+            "q25": [0.5, 1.5],
+            "q75": [1.5, 2.5],
+        }
+    )
+    fig, axes = plots.figure_grid(1, 2, (3.0, 2.0))
+    assert axes.shape == (1, 2) and tuple(fig.get_size_inches()) == (6.0, 2.0)
+    drawn = plots.plot_seed_bands(
+        quantiles,
+        "x",
+        ["a", "b"],
+        styles,
+        xlabel="x",
+        ylabel="y",
+        target=1.0,
+        log_y=True,
+        ax=axes[0, 1],
+    )
+    assert drawn is axes[0, 1] and drawn.get_yscale() == "log"
+    assert [line.get_label() for line in drawn.get_lines()] == ["Method A", "target"]
+    path = plots.save_figure(fig, tmp_path / "f.png", "a title", legend_from=drawn)
+    assert path.stat().st_size > 0
+
+
+def test_the_run_command_is_one_multirun_of_rmsprl(tmp_path):
+    command = run_command(
+        "two_door", ["rm_sprl", "default"], [1, 2], "quick", tmp_path, ["a=1"], ["hydra.x=y"]
+    )
+    assert command[1:] == [
+        "-m",
+        "rmsprl",
+        "-m",
+        "case=two_door",
+        "teacher=rm_sprl,default",
+        "seed=1,2",
+        "budget=quick",
+        "runner.progress_bar=false",
+        f"hydra.sweep.dir={tmp_path}",
+        "a=1",
+        "hydra.x=y",
+    ]

@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 from conftest import CONF, TINY
@@ -15,6 +16,7 @@ from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import OmegaConf
 
+from rmsprl.analysis.stats import normalized_area, settled_at
 from rmsprl.analysis.sweep_report import Criterion, load_sweep, main, rank_settings
 from rmsprl.run_files import write_marker
 
@@ -343,6 +345,15 @@ def synthetic_sweep(tmp_path) -> Path:
             status = "incomplete" if label == "F" and seed == 2 else "finished"
             write_job(root, epsilon, n_step, seed, values, status)
     return root
+
+
+def test_a_curve_settles_where_it_stays_and_its_area_is_its_mean_over_x():
+    x = [100, 200, 300, 400]
+    assert settled_at(x, [9.6, 9.7, 9.8, 9.9], 9.5) == 100  # there from the start
+    assert settled_at(x, [10.0, 2.0, 9.6, 9.7], 9.5) == 300  # touched, fell back, then stayed
+    assert np.isnan(settled_at(x, [9.6, 9.7, 9.8, 9.0], 9.5))  # falls back at the end
+    assert normalized_area([0, 1, 3], [0.0, 2.0, 2.0]) == pytest.approx((1.0 + 4.0) / 3)
+    assert normalized_area([5], [7.0]) == 7.0 and normalized_area([2, 2], [1.0, 3.0]) == 2.0
 
 
 def test_ranking_picks_the_fastest_to_converge_to_the_best_return(synthetic_sweep):

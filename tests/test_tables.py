@@ -1,8 +1,14 @@
-"""Tables 1–3 rendered from conf/ match the supplement's tables, number for number."""
+"""Tables 1–3 rendered from conf/ match the supplement's tables, number for number; the one
+Markdown table renderer and the report pieces every report is written with."""
 
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
 import pytest
 
 from rmsprl.analysis import tables
+from rmsprl.analysis.markdown import bullet_list, image, link, markdown_table, section
 
 # Copied from the supplement (paper/000_482bb7e660ece261.txt), Tables 1–3.
 TABLE1 = [
@@ -63,3 +69,25 @@ def test_markdown_rendering(tmp_path):
     assert text.startswith("### Table 2")
     assert "| 2 | (0, 1) | (0.1, 0.1) | (-0.6, 1.6) | (1.6e-07, 1.6e-07) |" in text
     assert len([line for line in text.splitlines() if line.startswith("| ")]) == 4
+
+
+def test_one_markdown_table_for_every_report():
+    table = pd.DataFrame(
+        {"name": ["a|b", None], "value": [0.123456, np.nan], "mean": [[0.5, 16384.0], (1, 2)]}
+    )
+    assert markdown_table(table, missing="—").splitlines() == [
+        "| name | value | mean |",
+        "|---|---|---|",
+        "| a\\|b | 0.1235 | (0.5, 1.638e+04) |",
+        "| — | — | (1, 2) |",
+    ]
+    assert "| a\\|b | 0.123456 | (0.5, 16384) |" in markdown_table(table, float_format="g")
+    ranks = pd.DataFrame({"rank": pd.array([1, None], dtype="Int64")})
+    assert markdown_table(ranks).splitlines()[2:] == ["| 1 |", "|  |"]
+
+
+def test_the_report_pieces():
+    assert section("Title", "body\n", 2) == "## Title\n\nbody\n"
+    assert image("Figure 2", Path("results/quick/fig2.png")) == "![Figure 2](fig2.png)\n"
+    assert link("table1", "table1.md") == "[table1](table1.md)"
+    assert bullet_list(["a", "b"]) == "- a\n- b\n" and bullet_list([]) == ""

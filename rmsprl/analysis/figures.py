@@ -14,6 +14,11 @@ across seeds (median and interquartile range) and writes, under ``results/<budge
 Runs live where single runs live (``outputs/<case>/<teacher>/<budget>/seed<n>``), so finished
 runs are reused and unfinished ones resume: an interrupted ``make fig2`` picks up where it
 stopped. ``--no-launch`` only aggregates what is there.
+
+This module is the registry (:data:`EXPERIMENTS`: each experiment's runs and products) and its
+command line; the runs are read by :mod:`~rmsprl.analysis.runs`, launched by
+:mod:`~rmsprl.analysis.launch`, summarised by :mod:`~rmsprl.analysis.stats`, drawn by
+:mod:`~rmsprl.analysis.plots` and written up by :mod:`~rmsprl.analysis.markdown`.
 """
 
 from __future__ import annotations
@@ -22,29 +27,21 @@ import argparse
 import dataclasses
 import datetime as dt
 import logging
-import math
-import subprocess
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-from omegaconf import OmegaConf
 
 from rmsprl import CONF_DIR
-from rmsprl.analysis.runs import (
-    Run,
-    final_values,
-    find_runs,
-    seed_quantiles,
-    welch_tests,
-)
-from rmsprl.analysis.sweep_report import markdown_table
+from rmsprl.analysis import plots
+from rmsprl.analysis.launch import launch_runs
+from rmsprl.analysis.markdown import bullet_list, image, link, markdown_table, section
+from rmsprl.analysis.runs import Run, final_values, find_runs, run_target, seed_quantiles
+from rmsprl.analysis.stats import first_at_or_below, nan_median, welch_tests
 from rmsprl.provenance import git_commit
-from rmsprl.run_files import saved_config
 
 log = logging.getLogger(__name__)
 
@@ -59,11 +56,7 @@ METHODS = {  # teacher config → the name in the supplement's figures
     "rm_sprl": "RM-guided SPRL",
     "rm_sprl_published": "RM-guided SPRL, published (constant weights)",
 }
-COLORS = dict(zip(METHODS, plt.get_cmap("tab10").colors, strict=False))
-# Markers and dashes too, so lines that coincide (every method at 0 % success early on) stay
-# told apart.
-MARKERS = dict(zip(METHODS, "osv^Dx*P", strict=False))
-DASHES = dict(zip(METHODS, ["-", "--", "-.", ":", "-", "--", "-", ":"], strict=False))
+STYLES = plots.method_styles(METHODS)
 CASE_NAMES = {"two_door": "two-door", "swimmer": "swimmer", "halfcheetah": "half-cheetah"}
 ALL_METHODS = tuple(m for m in METHODS if m != "rm_sprl_published")
 SELF_PACED = ("spdl", "intermediate_sprl", "rm_sprl")
@@ -72,6 +65,7 @@ METRICS = {
     "eval_return": "expected discounted return on target contexts",
 }
 AXES = {"iteration": "curriculum iteration", "env_steps": "environment steps"}
+SUCCESS_LIMITS = (-0.03, 1.03)  # a success rate's axis, a little beyond [0, 1]
 
 
 @dataclass(frozen=True)
@@ -94,77 +88,24 @@ def _label(teacher: str) -> str:
     return METHODS.get(teacher, teacher)
 
 
-def _plot_band(ax: plt.Axes, line: pd.DataFrame, x: str, teacher: str) -> None:
-    """The median (markers every tenth point or so) and the interquartile range shaded."""
-    color = COLORS[teacher]
-    ax.plot(
-        line[x],
-        line["median"],
-        color=color,
-        linestyle=DASHES[teacher],
-        marker=MARKERS[teacher],
-        markevery=max(1, len(line) // 10),
-        markersize=5,
-        label=_label(teacher),
-    )
-    ax.fill_between(line[x], line.q25, line.q75, color=color, alpha=0.18, linewidth=0)
-
-
-def _save(fig: plt.Figure, handles: list, labels: list[str], path: Path) -> None:
-    """Legend under the panels, and nothing clipped."""
-    fig.legend(
-        handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=3, frameon=False
-    )
-    fig.tight_layout()
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(fig)
-
-
 def curves(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
     """One panel per metric: median across seeds over ``exp.x``, the IQR shaded."""
     (case,) = exp.cases
-    fig, axes = plt.subplots(1, len(exp.metrics), figsize=(6.4 * len(exp.metrics), 4.6))
-    for ax, metric in zip(np.atleast_1d(axes), exp.metrics, strict=True):
-        q = seed_quantiles(runs[case], metric, exp.x)
-        for teacher in exp.teachers:
-            line = q[q.teacher == teacher]
-            if not line.empty:
-                _plot_band(ax, line, exp.x, teacher)
-        ax.set_xlabel(AXES[exp.x])
-        ax.set_ylabel(METRICS[metric])
-        ax.grid(alpha=0.3)
-        if metric == "eval_success":
-            ax.set_ylim(-0.03, 1.03)
-    handles, labels = np.atleast_1d(axes)[0].get_legend_handles_labels()
-    fig.suptitle(f"{exp.title}: median and interquartile range across seeds")
-    path = out / f"{name}.png"
-    _save(fig, handles, labels, path)
-    return f"![{exp.title}]({path.name})\n"
-
-
-@dataclass(frozen=True)
-class Target:
-    """The target context distribution a case's runs were made with."""
-
-    mean: list[float]
-    covariance: list[list[float]]
-
-
-def run_target(case: str, runs: Sequence[Run]) -> Target:
-    """The target of ``runs``, from each run's own saved config (a protocol or an override may
-    have changed the case file's); the case file's when no run has a readable config."""
-    targets = []
-    for r in runs:
-        config = saved_config(r.path)
-        node = (config or {}).get("case", {}).get("target")
-        if isinstance(node, dict) and "mean" in node and "covariance" in node:
-            targets.append(Target(list(node["mean"]), [list(row) for row in node["covariance"]]))
-    if not targets:
-        node = OmegaConf.load(CONF_DIR / "case" / f"{case}.yaml").target
-        return Target(list(node.mean), [list(row) for row in node.covariance])
-    if any(t != targets[0] for t in targets):
-        log.warning("%s: the runs have different targets; drawing the first run's", case)
-    return targets[0]
+    fig, axes = plots.figure_grid(1, len(exp.metrics), (6.4, 4.6))
+    for ax, metric in zip(axes[0], exp.metrics, strict=True):
+        plots.plot_seed_bands(
+            seed_quantiles(runs[case], metric, exp.x),
+            exp.x,
+            exp.teachers,
+            STYLES,
+            xlabel=AXES[exp.x],
+            ylabel=METRICS[metric],
+            ylim=SUCCESS_LIMITS if metric == "eval_success" else None,
+            ax=ax,
+        )
+    title = f"{exp.title}: median and interquartile range across seeds"
+    path = plots.save_figure(fig, out / f"{name}.png", title, legend_from=axes[0, 0])
+    return image(exp.title, path)
 
 
 def curricula(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
@@ -173,7 +114,7 @@ def curricula(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path)
     for panel, case in zip("abcdefgh", exp.cases, strict=False):
         target = run_target(case, runs[case])
         dim = len(target.mean)
-        fig, axes = plt.subplots(2, dim, figsize=(4.2 * dim, 6.6), squeeze=False)
+        fig, axes = plots.figure_grid(2, dim, (4.2, 3.3))
         with_variance = [_with_variance(r, dim) for r in runs[case]]
         for i in range(dim):
             for row, (column, label, goal) in enumerate(
@@ -182,24 +123,23 @@ def curricula(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path)
                     (f"teacher_var_{i}", f"variance of c[{i}]", target.covariance[i][i]),
                 ]
             ):
-                ax = axes[row, i]
-                q = seed_quantiles(with_variance, column, "iteration")
-                for teacher in exp.teachers:
-                    line = q[q.teacher == teacher]
-                    if not line.empty:
-                        _plot_band(ax, line, "iteration", teacher)
-                ax.axhline(goal, color="black", linestyle="--", linewidth=1, label="target")
-                if row == 1:
-                    ax.set_yscale("log")
-                ax.set_xlabel("curriculum iteration")
-                ax.set_ylabel(label)
-                ax.grid(alpha=0.3)
-        handles, labels = axes[0, 0].get_legend_handles_labels()
-        fig.suptitle(f"Curricula, {CASE_NAMES.get(case, case)}: median and IQR across seeds")
+                plots.plot_seed_bands(
+                    seed_quantiles(with_variance, column, "iteration"),
+                    "iteration",
+                    exp.teachers,
+                    STYLES,
+                    xlabel="curriculum iteration",
+                    ylabel=label,
+                    target=goal,
+                    log_y=row == 1,
+                    ax=axes[row, i],
+                )
+        case_name = CASE_NAMES.get(case, case)
         # Figure 5's panels a, b; a comparison's curricula beside its curves.
         path = out / (f"{name}{panel}.png" if len(exp.cases) > 1 else f"{name}_curricula.png")
-        _save(fig, handles, labels, path)
-        parts.append(f"![Curricula, {CASE_NAMES.get(case, case)}]({path.name})\n")
+        title = f"Curricula, {case_name}: median and IQR across seeds"
+        plots.save_figure(fig, path, title, legend_from=axes[0, 0])
+        parts.append(image(f"Curricula, {case_name}", path))
     return "\n".join(parts)
 
 
@@ -208,6 +148,12 @@ def _with_variance(run: Run, dim: int) -> Run:
         return run
     extra = {f"teacher_var_{i}": run.metrics[f"teacher_std_{i}"] ** 2 for i in range(dim)}
     return dataclasses.replace(run, metrics=run.metrics.assign(**extra))
+
+
+def _write_table(table: pd.DataFrame, path: Path) -> str:
+    """``table`` as CSV at ``path``; returned as Markdown, ``—`` where a value is missing."""
+    table.to_csv(path, index=False)
+    return markdown_table(table, missing="—")
 
 
 def welch(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
@@ -228,14 +174,20 @@ def welch(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> 
                     "note": r.note,
                 }
             )
-    table = pd.DataFrame(rows)
-    table.to_csv(out / f"{name}_welch.csv", index=False)
-    title = f"Welch's t-test, {_label(REFERENCE)} against each method, final values"
-    return f"#### {title}\n\n{markdown_table(table, missing='—')}"
+    table = _write_table(pd.DataFrame(rows), out / f"{name}_welch.csv")
+    return section(
+        f"Welch's t-test, {_label(REFERENCE)} against each method, final values", table, 4
+    )
 
 
 # A curriculum has "reached" the target once KL(ρ‖φ) falls below this (nats).
 REACHED_KL = 0.01
+
+
+def _medians(last: pd.DataFrame, prefix: str) -> str:
+    """The seeds' median of every ``<prefix><i>`` column, as ``(a, b, …)``."""
+    columns = [c for c in last.columns if c.startswith(prefix)]
+    return "(" + ", ".join(f"{last[c].median():.2f}" for c in columns) + ")"
 
 
 def curriculum_summary(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
@@ -246,52 +198,51 @@ def curriculum_summary(exp: Experiment, name: str, runs: dict[str, list[Run]], o
         done = [r for r in runs[case] if r.teacher == teacher and r.finished]
         if not done:
             continue
-        reached = []
-        for r in done:
-            hit = r.metrics[r.metrics.kl_to_target <= REACHED_KL]
-            reached.append(float(hit.iteration.iloc[0]) if not hit.empty else math.nan)
+        reached = [
+            first_at_or_below(r.metrics.iteration, r.metrics.kl_to_target, REACHED_KL) for r in done
+        ]
         last = pd.DataFrame([r.metrics.iloc[-1] for r in done])
-        means = [c for c in last.columns if c.startswith("teacher_mean_")]
-        stds = [c for c in last.columns if c.startswith("teacher_std_")]
         rows.append(
             {
                 "method": _label(teacher),
                 "seeds": len(done),
                 f"reached KL ≤ {REACHED_KL:g} (seeds)": int(np.isfinite(reached).sum()),
-                "at iteration (median)": float(np.nanmedian(reached))
-                if np.isfinite(reached).any()
-                else math.nan,
+                "at iteration (median)": nan_median(reached),
                 "final KL to target (median)": float(last.kl_to_target.median()),
-                "final mean (median)": "("
-                + ", ".join(f"{last[c].median():.2f}" for c in means)
-                + ")",
-                "final std (median)": "("
-                + ", ".join(f"{last[c].median():.2f}" for c in stds)
-                + ")",
+                "final mean (median)": _medians(last, "teacher_mean_"),
+                "final std (median)": _medians(last, "teacher_std_"),
                 "failed updates (all seeds)": int(last.failed_updates.fillna(0).sum())
                 if "failed_updates" in last
                 else 0,
             }
         )
-    table = pd.DataFrame(rows)
-    table.to_csv(out / f"{name}_curricula.csv", index=False)
-    return f"#### The curricula\n\n{markdown_table(table, missing='—')}"
+    table = _write_table(pd.DataFrame(rows), out / f"{name}_curricula.csv")
+    return section("The curricula", table, 4)
+
+
+def _per_seed_table(
+    exp: Experiment, runs: Sequence[Run], cell: Callable[[Run], str], path: Path
+) -> str:
+    """One row per method, a column ``Seed <n>`` per seed with ``cell`` of its finished run."""
+    rows = []
+    for teacher in exp.teachers:
+        row: dict[str, object] = {"Algorithm": _label(teacher)}
+        for r in sorted((r for r in runs if r.teacher == teacher), key=lambda r: r.seed):
+            if r.finished:
+                row[f"Seed {r.seed}"] = cell(r)
+        rows.append(row)
+    return _write_table(pd.DataFrame(rows).fillna("—"), path)
 
 
 def final_table(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
     """Table 4: per seed, the final policy's discounted return and success rate."""
     (case,) = exp.cases
-    rows = []
-    for teacher in exp.teachers:
-        row: dict[str, object] = {"Algorithm": _label(teacher)}
-        ret = {r.seed: r for r in runs[case] if r.teacher == teacher and r.finished}
-        for seed, r in sorted(ret.items()):
-            last = r.metrics.dropna(subset=["eval_return"]).iloc[-1]
-            row[f"Seed {seed}"] = f"{last.eval_return:.2f} {last.eval_success:.0%}"
-        rows.append(row)
-    table = pd.DataFrame(rows).fillna("—")
-    table.to_csv(out / f"{name}.csv", index=False)
-    return markdown_table(table, missing="—")
+
+    def cell(r: Run) -> str:
+        last = r.metrics.dropna(subset=["eval_return"]).iloc[-1]
+        return f"{last.eval_return:.2f} {last.eval_success:.0%}"
+
+    return _per_seed_table(exp, runs[case], cell, out / f"{name}.csv")
 
 
 def final_means(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
@@ -299,20 +250,14 @@ def final_means(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Pat
     (case,) = exp.cases
     target = run_target(case, runs[case])
     dim = len(target.mean)
-    rows = []
-    for teacher in exp.teachers:
-        row: dict[str, object] = {"Algorithm": _label(teacher)}
-        for r in sorted((r for r in runs[case] if r.teacher == teacher), key=lambda r: r.seed):
-            if r.finished:
-                last = r.metrics.iloc[-1]
-                row[f"Seed {r.seed}"] = " ".join(
-                    f"{last[f'teacher_mean_{i}']:.2f}" for i in range(dim)
-                )
-        rows.append(row)
-    table = pd.DataFrame(rows).fillna("—")
-    table.to_csv(out / f"{name}.csv", index=False)
+
+    def cell(r: Run) -> str:
+        last = r.metrics.iloc[-1]
+        return " ".join(f"{last[f'teacher_mean_{i}']:.2f}" for i in range(dim))
+
+    table = _per_seed_table(exp, runs[case], cell, out / f"{name}.csv")
     goal = ", ".join(f"{m:g}" for m in target.mean)
-    return f"{markdown_table(table, missing='—')}\nThe target distribution's mean is ({goal}).\n"
+    return f"{table}\nThe target distribution's mean is ({goal}).\n"
 
 
 EXPERIMENTS = {
@@ -347,49 +292,6 @@ EXPERIMENTS = {
 }
 
 
-# ----------------------------------------------------------------------------- launching
-
-
-def launch(
-    exp: Experiment,
-    budget: str,
-    seeds: Sequence[int],
-    runs_root: Path,
-    overrides: Sequence[str],
-    hydra_args: Sequence[str],
-) -> None:
-    """Run every unfinished (case, teacher, seed) of ``exp``: one multirun per case."""
-    for case in exp.cases:
-        todo = find_runs(runs_root, case, exp.teachers, budget, seeds, overrides)
-        if all(r.finished for r in todo):
-            log.info("%s: all %d runs finished, reusing them", case, len(todo))
-            continue
-        teachers = sorted({r.teacher for r in todo if not r.finished}, key=exp.teachers.index)
-        command = [
-            sys.executable,
-            "-m",
-            "rmsprl",
-            "-m",
-            f"case={case}",
-            f"teacher={','.join(teachers)}",
-            f"seed={','.join(str(s) for s in seeds)}",
-            f"budget={budget}",
-            "runner.progress_bar=false",
-            f"hydra.sweep.dir={runs_root}",
-            *overrides,
-            *hydra_args,
-        ]
-        log.info(
-            "%s: %d of %d runs to do: %s",
-            case,
-            sum(not r.finished for r in todo),
-            len(todo),
-            " ".join(command[2:]),
-        )
-        # A failed job does not stop the others; what finished is reported below.
-        subprocess.run(command, check=False)
-
-
 # ----------------------------------------------------------------------------- report
 
 
@@ -403,6 +305,20 @@ def _run_commits(runs: Sequence[Run]) -> str:
     return text + (f" ({unrecorded} without a record)" if unrecorded else "")
 
 
+def experiment_runs(
+    exp: Experiment,
+    budget: str,
+    seeds: Sequence[int],
+    runs_root: Path,
+    overrides: Sequence[str] = (),
+) -> dict[str, list[Run]]:
+    """Every run ``exp`` needs, finished or not, per case."""
+    return {
+        case: find_runs(runs_root, case, exp.teachers, budget, seeds, overrides)
+        for case in exp.cases
+    }
+
+
 def make_products(
     name: str,
     budget: str,
@@ -414,14 +330,10 @@ def make_products(
     """Read the runs of experiment ``name`` and write its figures and tables; return its section."""
     exp = EXPERIMENTS[name]
     out.mkdir(parents=True, exist_ok=True)
-    runs = {
-        case: find_runs(runs_root, case, exp.teachers, budget, seeds, overrides)
-        for case in exp.cases
-    }
+    runs = experiment_runs(exp, budget, seeds, runs_root, overrides)
     every = [r for case_runs in runs.values() for r in case_runs]
     finished = [r for r in every if r.finished]
     lines = [
-        f"## {exp.title}\n",
         f"Budget `{budget}`, seeds {', '.join(map(str, seeds))}; "
         f"{len(finished)} of {len(every)} runs finished. {_run_commits(finished)}; this "
         f"section made {dt.date.today()} at commit `{git_commit()}`"
@@ -434,27 +346,29 @@ def make_products(
     unfinished = [r for r in every if not r.finished]
     if unfinished:
         lines.append("Runs left out (not finished):\n")
-        lines += [
-            f"- `{r.path}`: {r.status}{f' ({r.detail})' if r.detail else ''}" for r in unfinished
-        ]
-        lines.append("")
-    section = "\n".join(lines) + "\n"
-    (out / f"{name}.md").write_text(section)
-    return section
+        lines.append(
+            bullet_list(
+                f"`{r.path}`: {r.status}{f' ({r.detail})' if r.detail else ''}" for r in unfinished
+            )
+        )
+    text = section(exp.title, "\n".join(lines) + "\n", 2)
+    (out / f"{name}.md").write_text(text)
+    return text
 
 
 def write_report(out: Path, budget: str) -> Path:
     """``README.md`` in ``out``: every experiment section made so far, in the supplement's order."""
     sections = [(out / f"{n}.md").read_text() for n in EXPERIMENTS if (out / f"{n}.md").exists()]
     tables = sorted(out.glob("table[123].md"))
-    header = (
-        f"# rmsprl results, budget `{budget}`\n\n"
+    header = section(
+        f"rmsprl results, budget `{budget}`",
         "Every figure shows the median across seeds, the shaded band the interquartile range. "
         "Each section names the seeds and the commit it was made at; `make <section> "
-        f"BUDGET={budget}` remakes it, reusing finished runs.\n\n"
+        f"BUDGET={budget}` remakes it, reusing finished runs.\n\n",
+        1,
     )
     if tables:
-        header += "Tables 1–3 (the configs): " + ", ".join(f"[{t.stem}]({t.name})" for t in tables)
+        header += "Tables 1–3 (the configs): " + ", ".join(link(t.stem, t.name) for t in tables)
         header += "\n\n"
     out.mkdir(parents=True, exist_ok=True)
     path = out / "README.md"
@@ -498,11 +412,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name in args.experiments:
         exp = EXPERIMENTS[name]
         if not args.no_launch:
-            launch(exp, args.budget, seeds, args.runs, overrides, hydra_args)
+            launch_runs(
+                exp.cases, exp.teachers, args.budget, seeds, args.runs, overrides, hydra_args
+            )
         elif not any(
             r.finished
-            for case in exp.cases
-            for r in find_runs(args.runs, case, exp.teachers, args.budget, seeds, overrides)
+            for runs in experiment_runs(exp, args.budget, seeds, args.runs, overrides).values()
+            for r in runs
         ):
             log.info("%s: no finished run yet, left out of the report", name)
             continue

@@ -1,24 +1,24 @@
-"""Finished runs read back as a method's seeds, and statistics across seeds.
+"""Finished runs read back: a method's seeds, their metrics as tables, and their targets.
 
 A single run (``python -m rmsprl …``) and a multirun (``python -m rmsprl -m …``) write to the
 same place, ``outputs/<case>/<teacher>/<budget>/seed<seed>[/<other overrides>]``
 (:func:`rmsprl.run_files.run_directory`), so figures and tables find runs by what they are,
 whichever command made them; whether a run finished is :func:`rmsprl.run_files.run_status`.
+The statistics are :mod:`rmsprl.analysis.stats`'s; this module only gathers their inputs.
 """
 
 from __future__ import annotations
 
 import logging
-import math
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
-from scipy import stats
+from omegaconf import OmegaConf
 
+from rmsprl import CONF_DIR
+from rmsprl.analysis.stats import median_iqr
 from rmsprl.run_files import (
     FAILURE_FILE,
     FINISHED,
@@ -28,6 +28,7 @@ from rmsprl.run_files import (
     read_metrics,
     run_directory,
     run_status,
+    saved_config,
 )
 
 log = logging.getLogger(__name__)
@@ -89,18 +90,17 @@ def seed_quantiles(runs: Sequence[Run], metric: str, x: str) -> pd.DataFrame:
         for r in runs
         if r.finished and metric in r.metrics
     ]
+    columns = ["teacher", x, "median", "q25", "q75", "n"]
     if not frames:
-        return pd.DataFrame(columns=["teacher", x, "median", "q25", "q75", "n"])
+        return pd.DataFrame(columns=columns)
     rows = pd.concat(frames).dropna(subset=[metric])
-    grouped = rows.groupby(["teacher", x], sort=False)[metric]
     out = pd.DataFrame(
-        {
-            "median": grouped.median(),
-            "q25": grouped.quantile(0.25),
-            "q75": grouped.quantile(0.75),
-            "n": grouped.count(),
-        }
-    ).reset_index()
+        [
+            (teacher, at, *median_iqr(values), len(values))
+            for (teacher, at), values in rows.groupby(["teacher", x], sort=False)[metric]
+        ],
+        columns=columns,
+    )
     return out.sort_values(["teacher", x], kind="stable").reset_index(drop=True)
 
 
@@ -116,39 +116,25 @@ def final_values(runs: Sequence[Run], metric: str) -> dict[str, list[float]]:
 
 
 @dataclass(frozen=True)
-class WelchResult:
-    """Welch's t-test of one method's final values against the reference method's."""
+class Target:
+    """The target context distribution a case's runs were made with."""
 
-    teacher: str
-    n: int
-    mean: float
-    std: float
-    t: float  # NaN when the test is undefined (fewer than 2 seeds, or both constant)
-    p: float
-    note: str = ""
+    mean: list[float]
+    covariance: list[list[float]]
 
 
-def welch_tests(finals: dict[str, list[float]], reference: str) -> list[WelchResult]:
-    """Welch's t-test (unequal variances) of ``reference`` against every other method.
-
-    The reference's own row carries its mean and std, with t and p NaN.
-    """
-    ref = np.asarray(finals.get(reference, []), dtype=float)
-    results = []
-    for teacher, values in finals.items():
-        v = np.asarray(values, dtype=float)
-        std = float(v.std(ddof=1)) if len(v) > 1 else math.nan
-        t = p = math.nan
-        note = "reference" if teacher == reference else ""
-        if teacher != reference:
-            if len(v) < 2 or len(ref) < 2:
-                note = "fewer than 2 seeds"
-            elif np.ptp(v) == 0 and np.ptp(ref) == 0:
-                note = "equal" if v[0] == ref[0] else "both constant, different values"
-            else:
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", RuntimeWarning)
-                    test = stats.ttest_ind(ref, v, equal_var=False)
-                t, p = float(test.statistic), float(test.pvalue)
-        results.append(WelchResult(teacher, len(v), float(v.mean()), std, t, p, note))
-    return results
+def run_target(case: str, runs: Sequence[Run]) -> Target:
+    """The target of ``runs``, from each run's own saved config (a protocol or an override may
+    have changed the case file's); the case file's when no run has a readable config."""
+    targets = []
+    for r in runs:
+        config = saved_config(r.path)
+        node = (config or {}).get("case", {}).get("target")
+        if isinstance(node, dict) and "mean" in node and "covariance" in node:
+            targets.append(Target(list(node["mean"]), [list(row) for row in node["covariance"]]))
+    if not targets:
+        node = OmegaConf.load(CONF_DIR / "case" / f"{case}.yaml").target
+        return Target(list(node.mean), [list(row) for row in node.covariance])
+    if any(t != targets[0] for t in targets):
+        log.warning("%s: the runs have different targets; drawing the first run's", case)
+    return targets[0]

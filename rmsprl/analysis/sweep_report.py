@@ -38,6 +38,8 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf
 
 from rmsprl import CONF_DIR
+from rmsprl.analysis.markdown import markdown_table, section
+from rmsprl.analysis.stats import normalized_area, settled_at
 from rmsprl.run_files import (
     FAILED,
     FINISHED,
@@ -97,6 +99,15 @@ def find_jobs(root: Path) -> list[Path]:
     return sorted(p for p in found if ".submitit" not in p.relative_to(root).parts)
 
 
+def read_job(job_dir: Path) -> tuple[list[str], dict[str, str]]:
+    """A job's override lines (``.hydra/overrides.yaml``) and its config group choices
+    (``.hydra/hydra.yaml``'s ``hydra.runtime.choices``; empty when not recorded)."""
+    hydra_dir = job_dir / HYDRA_DIR
+    lines = OmegaConf.to_container(OmegaConf.load(hydra_dir / "overrides.yaml"))
+    choices = OmegaConf.select(OmegaConf.load(hydra_dir / "hydra.yaml"), "hydra.runtime.choices")
+    return lines, {} if choices is None else OmegaConf.to_container(choices)
+
+
 def parse_overrides(lines: Sequence[str]) -> dict[str, str]:
     """``["seed=1", "teacher.epsilon=0.1"]`` → ``{"seed": "1", "teacher.epsilon": "0.1"}``."""
     parsed = OverridesParser.create().parse_overrides(list(lines))
@@ -116,14 +127,8 @@ def load_sweep(root: str | Path) -> Sweep:
         raise SweepReportError(f"{root}: not a directory")
     jobs, tables, keys = [], [], {}
     for job_dir in find_jobs(root):
-        hydra_dir = job_dir / HYDRA_DIR
-        overrides = parse_overrides(
-            OmegaConf.to_container(OmegaConf.load(hydra_dir / "overrides.yaml"))
-        )
-        choices = OmegaConf.select(
-            OmegaConf.load(hydra_dir / "hydra.yaml"), "hydra.runtime.choices"
-        )
-        choices = {} if choices is None else OmegaConf.to_container(choices)
+        lines, choices = read_job(job_dir)
+        overrides = parse_overrides(lines)
         metrics = read_metrics(job_dir / METRICS_FILE)
         status, error = run_status(job_dir, metrics)
         name = job_dir.relative_to(root).as_posix()
@@ -155,23 +160,6 @@ def load_sweep(root: str | Path) -> Sweep:
         front = ["job", "seed", "setting"]
         metrics = metrics[front + [c for c in metrics.columns if c not in front]]
     return Sweep(root=root, jobs=job_table, metrics=metrics)
-
-
-def _settled_at(x: np.ndarray, curve: np.ndarray, threshold: float) -> float:
-    """The first ``x`` from which ``curve`` stays at or above ``threshold``; NaN if never."""
-    below = np.flatnonzero(curve < threshold)
-    if len(below) == 0:
-        return float(x[0])
-    if below[-1] == len(curve) - 1:
-        return math.nan
-    return float(x[below[-1] + 1])
-
-
-def _area(x: np.ndarray, curve: np.ndarray) -> float:
-    """The area under the curve over its span, divided by the span: its mean over ``x``."""
-    if len(x) < 2 or x[-1] == x[0]:
-        return float(curve.mean())
-    return float(np.trapezoid(curve, x) / (x[-1] - x[0]))
 
 
 def rank_settings(sweep: Sweep, criterion: Criterion = Criterion()) -> pd.DataFrame:
@@ -220,12 +208,12 @@ def rank_settings(sweep: Sweep, criterion: Criterion = Criterion()) -> pd.DataFr
     for r in rows:
         xs, curve = r.pop("_x"), r.pop("_curve")
         iterations = r.pop("_iteration")
-        at = _settled_at(xs, curve, threshold) if len(curve) else math.nan
+        at = settled_at(xs, curve, threshold) if len(curve) else math.nan
         r[f"converged_{x}"] = at
         r["converged_iteration"] = (
             math.nan if math.isnan(at) else int(iterations[np.flatnonzero(xs == at)[0]])
         )
-        r[f"auc_{metric}"] = _area(xs, curve) if len(curve) else math.nan
+        r[f"auc_{metric}"] = normalized_area(xs, curve) if len(curve) else math.nan
         r[f"final_{metric}"] = float(curve[-1]) if len(curve) else math.nan
     ranking = pd.DataFrame(rows).sort_values(
         [f"converged_{x}", f"auc_{metric}", f"final_{metric}", "setting"],
@@ -292,10 +280,7 @@ def best_config(sweep: Sweep, setting: str, out_dir: Path) -> str:
     """
     jobs = sweep.jobs
     job = jobs[(jobs.setting == setting) & (jobs.status == FINISHED)].iloc[0]
-    hydra_dir = sweep.root / job.job / HYDRA_DIR
-    lines = OmegaConf.to_container(OmegaConf.load(hydra_dir / "overrides.yaml"))
-    groups = OmegaConf.select(OmegaConf.load(hydra_dir / "hydra.yaml"), "hydra.runtime.choices")
-    groups = {} if groups is None else OmegaConf.to_container(groups)
+    lines, groups = read_job(sweep.root / job.job)
     choices = {g: groups[g] for g in ("case", "teacher", "budget") if groups.get(g)}
     parsed = [
         o
@@ -325,24 +310,6 @@ def best_config(sweep: Sweep, setting: str, out_dir: Path) -> str:
     return "\n".join(header) + "\n" + OmegaConf.to_yaml(tree)
 
 
-def markdown_table(table: pd.DataFrame, missing: str = "") -> str:
-    """``table`` as a Markdown table: floats to 4 significant digits, ``missing`` for NaN."""
-
-    def cell(value: Any) -> str:
-        if value is None or (isinstance(value, float) and math.isnan(value)) or value is pd.NA:
-            return missing
-        if isinstance(value, float):
-            return f"{value:.4g}"
-        return str(value).replace("|", "\\|")
-
-    lines = ["| " + " | ".join(map(str, table.columns)) + " |"]
-    lines.append("|" + "---|" * len(table.columns))
-    lines += [
-        "| " + " | ".join(cell(v) for v in row) + " |" for row in table.itertuples(index=False)
-    ]
-    return "\n".join(lines) + "\n"
-
-
 def write_report(sweep: Sweep, ranking: pd.DataFrame, out: Path) -> list[Path]:
     """Write the ranking (CSV, Markdown), the jobs, the metrics and the best setting's config."""
     out.mkdir(parents=True, exist_ok=True)
@@ -350,16 +317,15 @@ def write_report(sweep: Sweep, ranking: pd.DataFrame, out: Path) -> list[Path]:
     paths = [out / "ranking.csv", out / "ranking.md", out / "jobs.csv", out / "metrics.csv"]
     ranking.to_csv(paths[0], index=False)
     counts = sweep.jobs.status.value_counts()
-    paths[1].write_text(
-        f"# Sweep report: {sweep.root}\n\n"
+    summary = (
         f"{len(sweep.jobs)} jobs: {counts.get(FINISHED, 0)} finished, {counts.get(FAILED, 0)} "
         f"failed, {counts.get(INCOMPLETE, 0)} incomplete.\n\n"
         f"Criterion: {ranking.attrs['criterion']}. "
         f"Best final value {ranking.attrs['best_final']:.4g}, "
         f"threshold {ranking.attrs['threshold']:.4g}.\n\n"
-        + markdown_table(ranking)
-        + _failures_md(sweep)
     )
+    body = summary + markdown_table(ranking) + _failures_md(sweep)
+    paths[1].write_text(section(f"Sweep report: {sweep.root}", body, 1))
     sweep.jobs.to_csv(paths[2], index=False)
     sweep.metrics.to_csv(paths[3], index=False)
     best = out / "tuned" / "best.yaml"
@@ -371,7 +337,9 @@ def _failures_md(sweep: Sweep) -> str:
     bad = sweep.jobs[sweep.jobs.status != FINISHED]
     if bad.empty:
         return ""
-    return "\n## Jobs that did not finish\n\n" + markdown_table(bad[["job", "status", "error"]])
+    return "\n" + section(
+        "Jobs that did not finish", markdown_table(bad[["job", "status", "error"]]), 2
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:

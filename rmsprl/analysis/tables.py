@@ -14,10 +14,12 @@ import logging
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
 from rmsprl import CONF_DIR
+from rmsprl.analysis.markdown import markdown_table, section
 
 log = logging.getLogger(__name__)
 
@@ -99,21 +101,6 @@ def table3_rows() -> list[dict[str, Any]]:
     return rows
 
 
-def _cell(value: Any) -> str:
-    if isinstance(value, list):
-        return "(" + ", ".join(_cell(v) for v in value) + ")"
-    if isinstance(value, float):
-        return f"{value:g}"
-    return str(value)
-
-
-def markdown(rows: list[dict[str, Any]], headers: dict[str, str]) -> str:
-    """A Markdown table of ``rows`` with the columns (and titles) of ``headers``."""
-    lines = ["| " + " | ".join(headers.values()) + " |", "|" + "---|" * len(headers)]
-    lines += ["| " + " | ".join(_cell(row[key]) for key in headers) + " |" for row in rows]
-    return "\n".join(lines) + "\n"
-
-
 TABLES = {
     "table1": (
         "Table 1: hyperparameters of the self-paced methods",
@@ -160,7 +147,11 @@ TABLES = {
 def render(name: str) -> str:
     """One table (``table1``, ``table2`` or ``table3``) as a titled Markdown section."""
     title, rows, headers = TABLES[name]
-    return f"### {title}\n\n" + markdown(rows(), headers)
+    table = pd.DataFrame(
+        [[row[key] for key in headers] for row in rows()], columns=[*headers.values()]
+    )
+    # A config's numbers as written (16384, 1.6e-07), not to 4 significant digits.
+    return section(title, markdown_table(table, float_format="g"), 3)
 
 
 def main() -> None:
