@@ -5,6 +5,8 @@ defaults:
   - teacher: rm_sprl
   - learner: sac
   - mapping: expert  # F for RM-guided SPRL: expert (case.mapping or the env's) or derived
+  - schema/runner/curriculum@runner
+  - schema/evaluation/target_contexts@evaluation
   # published (the code behind the paper's figures) or paper (the supplement's text); the
   # second file holds what the protocol sets for this case, where it sets anything.
   - protocol: published
@@ -17,21 +19,11 @@ defaults:
 seed: 1
 torch_threads: 1  # two threads stall badly on small shared machines
 
-runner:
-  _target_: rmsprl.runner.CurriculumRunner
-  _partial_: true
-  n_step: ???        # env steps per curriculum iteration (set by the budget)
-  iterations: ???
-  eval_every: ???    # evaluate the policy every this many iterations (and after the last)
-  keep_checkpoints: 2  # checkpoints kept in <run>/checkpoints (one per iteration boundary)
-  progress_bar: true
-
+# runner (n_step, iterations, eval_every: the budget's) and evaluation: their keys and
+# defaults are rmsprl/schema.py's RunnerConfig and EvaluationConfig.
 evaluation:
-  _target_: rmsprl.evaluation.Evaluator
-  _partial_: true
   episodes: ${case.eval_episodes}
-  seed: 0            # the same evaluation contexts for every method and seed
-  deterministic: false
+  seed: 0
 
 hydra:
   # Hydra's per-run metadata (.hydra/) is written by the app once a start is accepted
@@ -43,12 +35,13 @@ hydra:
   run:
     # One directory per (case, teacher, budget, seed, other overrides): running the same
     # command again resumes the run there, or finds it finished.
-    dir: outputs/${hydra:runtime.choices.case}/${hydra:runtime.choices.teacher}/${hydra:runtime.choices.budget}/seed${seed}${rmsprl_suffix:${hydra.job.override_dirname}}
+    # <case>/<teacher>/<budget>/seed<seed>[/<other overrides>] (rmsprl/run_files.py, run_path)
+    dir: outputs/${rmsprl_run_path:${hydra:runtime.choices.case},${hydra:runtime.choices.teacher},${hydra:runtime.choices.budget},${seed},${hydra.job.override_dirname}}
   sweep:
     # A multirun's jobs go where the same single runs go, so figures and comparisons reuse
     # finished runs and resume unfinished ones (the grid searches of sweeps/ have their own).
     dir: outputs
-    subdir: ${hydra:runtime.choices.case}/${hydra:runtime.choices.teacher}/${hydra:runtime.choices.budget}/seed${seed}${rmsprl_suffix:${hydra.job.override_dirname}}
+    subdir: ${rmsprl_run_path:${hydra:runtime.choices.case},${hydra:runtime.choices.teacher},${hydra:runtime.choices.budget},${seed},${hydra.job.override_dirname}}
   job:
     name: rmsprl  # the run's log file is rmsprl.log
     chdir: false

@@ -20,15 +20,17 @@ import hydra
 import torch
 from hydra._internal.utils import run_and_report
 from hydra.core.hydra_config import HydraConfig
-from hydra.errors import MissingConfigException
+from hydra.errors import ConfigCompositionException, MissingConfigException
 from hydra.types import RunMode
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
-from rmsprl import atomic, hydra_run, run_directory, schema, targets
+from rmsprl import atomic, hydra_run, run_directory, run_files, schema, targets
 from rmsprl.checkpoint import CheckpointError
+from rmsprl.config_errors import config_section, field_as_written
 from rmsprl.episodes import CurriculumWrapper
-from rmsprl.errors import ConfigError, RunError, config_section, field_as_written
+from rmsprl.errors import ConfigError, RunError, full_key
 from rmsprl.provenance import git_commit
 from rmsprl.run_directory import FINISHED, StartPlan
 from rmsprl.run_files import FAILURE_FILE, PROVENANCE_FILE
@@ -36,10 +38,10 @@ from rmsprl.runner import CurriculumRunner
 
 log = logging.getLogger("rmsprl")
 
-# Used by hydra.run.dir: the overrides not already in the path, as a last path component.
-OmegaConf.register_new_resolver(
-    "rmsprl_suffix", lambda overrides: f"/{overrides}" if overrides else "", replace=True
-)
+# hydra.run.dir and hydra.sweep.subdir: a run's directory, laid out by rmsprl.run_files.
+OmegaConf.register_new_resolver("rmsprl_run_path", run_files.run_path, replace=True)
+# The schemas the config files extend (defaults: - /schema/<group>/<name>).
+schema.register_configs()
 
 
 def build_runner(cfg: DictConfig, output_dir: str | Path) -> CurriculumRunner:
@@ -228,9 +230,25 @@ def _unknown_option(err: MissingConfigException) -> str:
     return f"{group}: no option {option!r}; allowed: {', '.join(sorted(err.options))}"
 
 
+def _composition_error(err: ConfigCompositionException) -> str | None:
+    """One line for an override Hydra could not merge (``teacher.epsilon=abc``, a key the
+    schema does not have): the key and what is wrong; None for other composition errors."""
+    cause = err.__cause__
+    while cause is not None and not isinstance(cause, OmegaConfBaseException):
+        cause = cause.__cause__
+    key = full_key(cause) if cause is not None else None
+    if key is None:
+        return None
+    line = f"{key}: {str(cause).splitlines()[0]}"
+    if "is not in struct" in line:  # an untyped node (case): the key can be added
+        line += f" (to add it: +{key}=<value>)"
+    return line
+
+
 def cli() -> None:
     """``python -m rmsprl``: the Hydra app, with the allow-list on every ``_target_`` Hydra
-    resolves, and an unknown config group option in the app's one-line form (exit code 2).
+    resolves, and an unknown config group option or an override Hydra cannot merge (a value
+    of the wrong type, a key the schema lacks) in the app's one-line form (exit code 2).
 
     Hydra prints a composition error over several lines and exits 1 itself; told
     ``HYDRA_FULL_ERROR``, it raises the error instead, which is caught here. Any other error is
@@ -241,10 +259,17 @@ def cli() -> None:
     os.environ["HYDRA_FULL_ERROR"] = "1"
     try:
         main()
-    except MissingConfigException as err:
-        print(f"rmsprl: invalid config: {_unknown_option(err)}", file=sys.stderr)
-        sys.exit(2)
     except Exception as err:
+        line = (
+            _unknown_option(err)
+            if isinstance(err, MissingConfigException)
+            else _composition_error(err)
+            if isinstance(err, ConfigCompositionException)
+            else None
+        )
+        if line is not None:
+            print(f"rmsprl: invalid config: {line}", file=sys.stderr)
+            sys.exit(2)
         if user_setting is not None:
             raise
         os.environ.pop("HYDRA_FULL_ERROR")

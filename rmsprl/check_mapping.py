@@ -11,247 +11,34 @@ The configured F is the case's ``case.mapping``, or the env's when that is null,
 ``case.mapping={0-0:[],0-1:[0],...}`` checks one of your own (write keys ``q-q'``: Hydra reads
 ``1_1`` as the integer 11). The probe settings are those of
 ``conf/mapping/derived.yaml`` (``mapping.probe.pairs=256`` and so on), the same ones that
-``python -m rmsprl mapping=derived`` uses to train RM-guided SPRL with the derived F.
+``python -m rmsprl mapping=derived`` uses to train RM-guided SPRL with the derived F. The
+probing and the derivation are :mod:`rmsprl.reward_machines.derive`'s, on the probe set each
+env provides (``env.probe_set``); this module is the command line and the report.
 """
 
 from __future__ import annotations
 
 import logging
 import sys
-import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, fields
-from typing import TYPE_CHECKING, Any
+from collections.abc import Iterable, Sequence
 
-import gymnasium
-import numpy as np
-from hydra import compose, initialize_config_dir
 from hydra.errors import HydraException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from rmsprl import CONF_DIR
-from rmsprl.envs.two_door import CONTEXT_HIGH, CONTEXT_LOW, GRID_SIZE, TwoDoorEnv, door_column
-from rmsprl.errors import ConfigError, config_section
-from rmsprl.reward_machines import ContextMapping, RewardMachineError
-from rmsprl.reward_machines.probe import MappingProbe, ProbeReport, ProbeSet
-
-if TYPE_CHECKING:  # imported with the MuJoCo envs only: a two-door run never loads MuJoCo
-    from rmsprl.envs.mujoco_base import ContextualMujocoEnv
+from rmsprl import schema
+from rmsprl.config_errors import config_section
+from rmsprl.errors import ConfigError
+from rmsprl.reward_machines.derive import (
+    ProbeSettings,
+    expert_mapping,
+    format_entries,
+    probe_mapping,
+)
+from rmsprl.reward_machines.probe import ProbeReport
 
 log = logging.getLogger("rmsprl.check_mapping")
-
-SETTINGS_FIELD = "mapping.probe"  # where the settings live, for error messages
-
-
-@dataclass(frozen=True)
-class ProbeSettings:
-    """How hard to probe (``probe`` of ``conf/mapping/derived.yaml``); all seeded by ``seed``."""
-
-    seed: int = 0
-    base_contexts: int = 2  # contexts each one-coordinate-at-a-time sweep starts from
-    pairs: int = 32  # random context pairs per agreement set, for the pairwise check
-    grid_points: int = 21  # MuJoCo: sweep values per coordinate (two-door: every door column)
-    rollouts: int = 4  # MuJoCo: short rollouts, alternately random and constant actions
-    rollout_steps: int = 100  # MuJoCo: steps per rollout
-    samples: int = 64  # MuJoCo: further next positions drawn around the context bounds
-
-    def __post_init__(self) -> None:
-        for spec in fields(self):
-            value = getattr(self, spec.name)
-            smallest = 0 if spec.name == "seed" else 1
-            if spec.name == "grid_points":
-                smallest = 2
-            if not isinstance(value, int) or isinstance(value, bool) or value < smallest:
-                raise ConfigError(
-                    f"{SETTINGS_FIELD}.{spec.name}",
-                    f"must be an integer >= {smallest}, got {value!r}",
-                )
-
-    @classmethod
-    def from_config(cls, node: Mapping[str, Any] | None) -> ProbeSettings:
-        """Settings from a config node; unknown keys are refused with the allowed ones."""
-        given = dict(node or {})
-        allowed = [spec.name for spec in fields(cls)]
-        unknown = sorted(set(given) - set(allowed))
-        if unknown:
-            raise ConfigError(
-                f"{SETTINGS_FIELD}.{unknown[0]}", f"unknown setting; allowed: {', '.join(allowed)}"
-            )
-        return cls(**given)
-
-
-def door_positions() -> np.ndarray:
-    """One context value per door column: the middle of the values ``door_column`` maps there.
-
-    Sweeping a door coordinate over these puts the door, and so each of its edges, at every
-    column the context bounds allow.
-    """
-    fine = np.linspace(CONTEXT_LOW, CONTEXT_HIGH, 1601)
-    columns = np.array([door_column(c) for c in fine])
-    return np.array([np.median(fine[columns == k]) for k in np.unique(columns)])
-
-
-def grid_probes(env: TwoDoorEnv, settings: ProbeSettings) -> ProbeSet:
-    """Every cell and move of the two-door grid, moved by the env itself; doors at every column."""
-    env.reset(seed=settings.seed)
-    start = env.position
-    steps = []
-    for y in range(GRID_SIZE):
-        for x in range(GRID_SIZE):
-            for move, name in enumerate(env.MOVES):
-                env.position = (x, y)
-                env.step(env.action_for(name))
-                steps.append(((x, y), move, env.position))
-    positions = door_positions()
-    low = env.context_space.low.astype(np.float64)
-    high = env.context_space.high.astype(np.float64)
-
-    def describe(step: tuple[Any, Any, Any]) -> str:
-        s, move, s_next = step
-        return f"s={s} a={env.MOVES[move]} s'={s_next}"
-
-    return ProbeSet(
-        steps=tuple(steps),
-        low=low,
-        high=high,
-        sweep_values=tuple(positions for _ in range(low.size)),
-        start=start,
-        describe=describe,
-    )
-
-
-def rollout_transitions(env: ContextualMujocoEnv, settings: ProbeSettings) -> list[tuple]:
-    """``(x, a, x')`` of short rollouts: even ones take random actions, odd ones a constant one.
-
-    The context does not change the dynamics (only the labels), so it is the bounds' centre.
-    """
-    rng = np.random.default_rng([settings.seed, 0])
-    low, high = _bounds(env)
-    centre = np.clip((low + high) / 2.0, low, high)
-    space = env.action_space
-    steps = []
-    for r in range(settings.rollouts):
-        env.reset(seed=settings.seed + r, options={"context": centre})
-        constant = rng.uniform(space.low, space.high)
-        for _ in range(settings.rollout_steps):
-            action = rng.uniform(space.low, space.high) if r % 2 == 0 else constant
-            x = env.x_position
-            env.step(action)
-            steps.append((x, action, env.x_position))
-    return steps
-
-
-def _bounds(env: gymnasium.Env) -> tuple[np.ndarray, np.ndarray]:
-    space = env.context_space
-    return space.low.astype(np.float64), space.high.astype(np.float64)
-
-
-def mujoco_probes(env: ContextualMujocoEnv, settings: ProbeSettings) -> ProbeSet:
-    """Rollout steps, plus steps ending just either side of every swept flag position and at
-    positions drawn around the context bounds (each with a rollout step's move and action)."""
-    rng = np.random.default_rng([settings.seed, 1])
-    low, high = _bounds(env)
-    rollouts = rollout_transitions(env, settings)
-    sweeps = tuple(np.linspace(low[i], high[i], settings.grid_points) for i in range(low.size))
-    ends = []
-    for values in sweeps:
-        gap = 1e-3 * float(np.min(np.diff(values)))
-        ends.extend(np.concatenate((values - gap, values + gap)))
-    margin = 0.1 * float(high.max() - low.min())
-    ends.extend(rng.uniform(low.min() - margin, high.max() + margin, size=settings.samples))
-    borrowed = rng.integers(len(rollouts), size=len(ends))
-    steps = list(rollouts)
-    for x_next, k in zip(ends, borrowed, strict=True):
-        x, action, x_after = rollouts[k]
-        steps.append((float(x_next) - (x_after - x), action, float(x_next)))
-
-    def describe(step: tuple[Any, Any, Any]) -> str:
-        x, action, x_next = step
-        return f"x={x:.4f} a={np.array2string(np.asarray(action), precision=2)} x'={x_next:.4f}"
-
-    return ProbeSet(steps=tuple(steps), low=low, high=high, sweep_values=sweeps, describe=describe)
-
-
-# Which probe set each kind of env gets: the first class, named "module:Class", that the env is
-# an instance of. A class whose module is not imported yet has no instances, so it is skipped
-# without importing it (and MuJoCo with it).
-PROBE_BUILDERS: tuple[tuple[str, Callable[[Any, ProbeSettings], ProbeSet]], ...] = (
-    ("rmsprl.envs.two_door:TwoDoorEnv", grid_probes),
-    ("rmsprl.envs.mujoco_base:ContextualMujocoEnv", mujoco_probes),
-)
-
-
-def probes_for(env: gymnasium.Env, settings: ProbeSettings) -> ProbeSet:
-    """The probe set for the labelled env ``env`` (unwrapped)."""
-    for path, build in PROBE_BUILDERS:
-        module, name = path.split(":")
-        kind = getattr(sys.modules.get(module), name, None)
-        if kind is not None and isinstance(env, kind):
-            return build(env, settings)
-    known = ", ".join(path.split(":")[1] for path, _ in PROBE_BUILDERS)
-    raise ConfigError("env", f"no probe set for {type(env).__name__}; known: {known}")
-
-
-def probe_mapping(
-    env: gymnasium.Env,
-    settings: ProbeSettings,
-    expert: Mapping[tuple[int, int], Iterable[int]] | None = None,
-) -> ProbeReport:
-    """Probe ``env``'s labelling function: derive F and, if given, check ``expert`` against it."""
-    env = env.unwrapped
-    started = time.perf_counter()
-    probes = probes_for(env, settings)
-    probe = MappingProbe(
-        env.reward_machine,
-        env.label,
-        probes,
-        seed=settings.seed,
-        base_contexts=settings.base_contexts,
-        pairs=settings.pairs,
-    )
-    report = probe.report(expert)
-    report.seconds = time.perf_counter() - started
-    return report
-
-
-def expert_mapping(env: gymnasium.Env, entries: Mapping[str, Any] | None = None) -> ContextMapping:
-    """F as an expert wrote it: ``entries`` (``case.mapping``) if given, else the env's own."""
-    env = env.unwrapped
-    if entries is None:
-        return env.context_mapping
-    try:
-        return ContextMapping.from_config(entries, env.reward_machine, env.context_space.shape[0])
-    except RewardMachineError as err:
-        raise err.within("case.mapping") from None
-
-
-def derived_mapping(env: gymnasium.Env, probe: Mapping[str, Any] | None = None) -> ContextMapping:
-    """F derived by probing ``env``'s labelling function (seeded, so the same for every run)."""
-    env = env.unwrapped
-    report = probe_mapping(env, ProbeSettings.from_config(probe))
-    mapping = ContextMapping(report.derived, env.reward_machine, env.context_space.shape[0])
-    log.info(
-        "derived F in %.2f s (%d probes, %d contexts): %s",
-        report.seconds,
-        report.probes,
-        report.contexts,
-        format_entries(mapping),
-    )
-    unseen = [row.transition for row in report.rows if not row.observed]
-    if unseen:
-        log.warning("derived F: transitions %s never happened on the probes; F = {} there", unseen)
-    return mapping
-
-
-def format_entries(mapping: Mapping[tuple[int, int], Iterable[int]]) -> str:
-    """F as a ``case.mapping=`` override: ``{0-0:[],0-1:[0],...}``.
-
-    ``q-q'`` rather than ``q_q'``: Hydra's grammar reads ``1_1`` as the integer 11.
-    """
-    items = (f"{q}-{q2}:[{','.join(map(str, indices))}]" for (q, q2), indices in mapping.items())
-    return "{" + ",".join(items) + "}"
 
 
 def _set(indices: Iterable[int] | None) -> str:
@@ -329,10 +116,7 @@ Exit status: 0 sufficient, 1 violations found, 2 bad config."""
 
 def compose_config(overrides: Sequence[str]) -> DictConfig:
     """The app's config with ``overrides``, its probe settings from ``mapping=derived``."""
-    with initialize_config_dir(
-        config_dir=str(CONF_DIR), version_base=None, job_name="check_mapping"
-    ):
-        return compose("config", overrides=["mapping=derived", *overrides])
+    return schema.compose_config(["mapping=derived", *overrides], job_name="check_mapping")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,14 +1,12 @@
-"""Errors for bad input (naming the field, what it got and what is allowed) and for runs."""
+"""Errors for bad input (naming the field, what it got and what is allowed) and for runs.
+
+Standard library only: every layer raises these (reward machines, envs, teachers); the entry
+point turns Hydra's and OmegaConf's errors into them (:mod:`rmsprl.config_errors`).
+"""
 
 from __future__ import annotations
 
-import contextlib
 import re
-from collections.abc import Iterator
-
-from hydra.errors import HydraException, InstantiationException
-from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import OmegaConfBaseException
 
 
 class ConfigError(ValueError):
@@ -28,53 +26,19 @@ class ConfigError(ValueError):
         return type(self)(f"{prefix}.{self.field}" if prefix else self.field, self.message)
 
 
-@contextlib.contextmanager
-def config_section(name: str) -> Iterator[None]:
-    """Report any bad value found while building ``name`` as ``name.<field>: <message>``."""
-    try:
-        yield
-    except ConfigError as err:
-        raise err.within(name) from None
-    except InstantiationException as err:
-        cause = err.__cause__
-        while cause is not None and not isinstance(cause, ConfigError):
-            cause = cause.__cause__
-        # Hydra names the node it failed to build ("full_key: teacher.initial").
-        key = re.search(r"full_key: (\S+)", str(err))
-        where = key.group(1) if key else name
-        if isinstance(cause, ConfigError):
-            raise cause.within(where) from None
-        raise ConfigError(where, str(err).splitlines()[0]) from None
-    except (HydraException, OmegaConfBaseException) as err:
-        raise ConfigError(name, str(err).splitlines()[0]) from None
+def require(condition: bool, field: str, message: str) -> None:
+    """Raise ``ConfigError(field, message)`` unless ``condition``: a constructor's range check."""
+    if not condition:
+        raise ConfigError(field, message)
 
 
-# A value that is another key's value: ``${case.gamma}`` (not a resolver, not relative).
-_INTERPOLATION = re.compile(r"\$\{([A-Za-z_][\w.]*)\}")
+def full_key(err: Exception) -> str | None:
+    """The key an OmegaConf or Hydra error names (``full_key: teacher.epsilon``), if any."""
+    match = _FULL_KEY.search(str(err))
+    return match.group(1) if match else None
 
 
-def field_as_written(cfg: DictConfig, field: str) -> str:
-    """``field`` named where its value was written: ``teacher.gamma`` holds ``${case.gamma}``
-    in the composed config, so a bad γ is ``case.gamma``, the key the user set.
-
-    Each part of ``field`` that is an interpolation of another key is replaced by that key,
-    until none is; parts that are not keys of ``cfg`` (``covariance[0]``, a path) stay.
-    """
-    raw = OmegaConf.to_container(cfg, resolve=False)
-    parts = field.split(".")
-    for _ in range(32):  # interpolation chains are short; a cycle ends here
-        node: object = raw
-        for i, part in enumerate(parts):
-            if not isinstance(node, dict) or part not in node:
-                return ".".join(parts)
-            node = node[part]
-            match = _INTERPOLATION.fullmatch(node) if isinstance(node, str) else None
-            if match:
-                parts = [*match.group(1).split("."), *parts[i + 1 :]]
-                break
-        else:
-            return ".".join(parts)
-    return ".".join(parts)
+_FULL_KEY = re.compile(r"full_key: (\S+)")
 
 
 class RunError(RuntimeError):

@@ -55,9 +55,21 @@ def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
     return {prefix[:-1]: node}
 
 
+# Callables that moved, old name -> new: a run recorded with the old name is the same run.
+MOVED_TARGETS = {
+    "rmsprl.check_mapping.expert_mapping": "rmsprl.reward_machines.derive.expert_mapping",
+    "rmsprl.check_mapping.derived_mapping": "rmsprl.reward_machines.derive.derived_mapping",
+}
+
+
 def comparable(config: dict[str, Any]) -> dict[str, Any]:
-    """The flattened config, without the :data:`VOLATILE_KEYS`."""
-    return {k: v for k, v in _flat(config).items() if k not in VOLATILE_KEYS}
+    """The flattened config, without the :data:`VOLATILE_KEYS`, moved targets by their new
+    names (:data:`MOVED_TARGETS`)."""
+    return {
+        k: MOVED_TARGETS.get(v, v) if k.endswith("._target_") and isinstance(v, str) else v
+        for k, v in _flat(config).items()
+        if k not in VOLATILE_KEYS
+    }
 
 
 def holds_a_run(run_dir: Path) -> bool:

@@ -72,14 +72,20 @@ def override_suffix(overrides: Iterable[str]) -> str:
     return ",".join(kept)
 
 
+def run_path(case: str, teacher: str, budget: str, seed: int, suffix: str = "") -> str:
+    """A run's directory below the outputs root: ``<case>/<teacher>/<budget>/seed<seed>``, then
+    ``suffix`` (the overrides, :func:`override_suffix`) when there is one. ``conf/config.yaml``
+    makes ``hydra.run.dir`` and ``hydra.sweep.subdir`` with it (resolver ``rmsprl_run_path``)."""
+    path = f"{case}/{teacher}/{budget}/seed{seed}"
+    return f"{path}/{suffix}" if suffix else path
+
+
 def run_directory(
     root: Path, case: str, teacher: str, budget: str, seed: int, overrides: Sequence[str] = ()
 ) -> Path:
-    """Where ``python -m rmsprl case=<case> teacher=<teacher> budget=<budget> seed=<seed>`` runs
-    (``hydra.run.dir`` in ``conf/config.yaml``, with ``root`` for ``outputs``)."""
-    path = root / case / teacher / budget / f"seed{seed}"
-    suffix = override_suffix(overrides)
-    return path / suffix if suffix else path
+    """Where ``python -m rmsprl case=<case> teacher=<teacher> budget=<budget> seed=<seed>``
+    runs, with ``root`` for ``outputs``."""
+    return root / run_path(case, teacher, budget, seed, override_suffix(overrides))
 
 
 def checkpoint_directories(run_dir: Path) -> list[Path]:

@@ -1,192 +1,36 @@
-"""Schemas of the config groups: the types every option must have, checked before any work.
+"""The schemas of the config groups: each key declared once, with its type and documentation.
 
-Each schema is a dataclass; :func:`validate` merges a group's node into it, which checks that
-every key is known and every value has (or converts to) the declared type, and every number is
-finite. Value ranges are checked by the objects' constructors, but for the classes this project
-does not own (SB3's SAC, ``gymnasium.make``) and the top-level keys, whose ranges are
-:data:`BOUNDS` here (upper bounds from :mod:`rmsprl.limits`). Schemas are looked up by the
-node's ``_target_``, so a user's own teacher or env without a schema here is left to its
-constructor's checks.
+Every group's YAML file extends its schema (``defaults: - /schema/<group>/<name>@_here_``), so
+Hydra types the group's node as it composes it: a key that is not in the schema, or a value
+of the wrong type given on the command line, is refused before any work. :func:`validate`
+checks what composing cannot: values read through interpolations (``${case.gamma}``, typed
+only when read), keys added with ``+``, finiteness, and the ranges of the keys whose objects do
+not check them (SB3's SAC, ``gymnasium.make``) and of the top-level keys (upper bounds from
+:mod:`rmsprl.limits`), each a field's ``bound``. The other ranges are checked by the objects'
+constructors. A user's own group option without a schema is left to its constructor's checks.
+
+Each field's one-line documentation is the string below it (as cleanrl's ``Args``);
+:func:`field_docs` reads it back.
 """
 
 from __future__ import annotations
 
+import ast
+import dataclasses
+import inspect
 import math
-import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from hydra import compose, initialize_config_dir
+from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from rmsprl import limits
-from rmsprl.errors import ConfigError
-
-
-@dataclass
-class GaussianConfig:
-    _target_: str = MISSING
-    mean: list[float] = MISSING
-    covariance: list[list[float]] = MISSING
-
-
-@dataclass
-class OptimizerConfig:
-    method: str = "trust-constr"
-    options: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass
-class SelfPacedTeacherConfig:
-    _target_: str = MISSING
-    _partial_: bool = True
-    initial: GaussianConfig = MISSING
-    target: GaussianConfig = MISSING
-    estimator: str = MISSING
-    epsilon: float = MISSING
-    zeta: float = MISSING
-    k_alpha: int = MISSING
-    k_offset: int = MISSING
-    sigma_lb: list[float] = MISSING
-    kl_lb: float = MISSING
-    gamma: float = MISSING
-    optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
-    alpha_performance: str = "clip"
-    alpha_discount: bool = True
-    alpha_max: float | None = None
-    alpha_offset: str = "after_k_alpha"
-    trust_region_kl: str = "new_old"
-    warmup_episodes: str = "drop"
-    importance_weights: str = "truncated"
-
-
-@dataclass
-class DefaultTeacherConfig:
-    _target_: str = MISSING
-    _partial_: bool = True
-    target: GaussianConfig = MISSING
-
-
-@dataclass
-class GoalGANTeacherConfig:
-    _target_: str = MISSING
-    _partial_: bool = True
-    initial: GaussianConfig = MISSING
-    noise: float = MISSING
-    n_rollout: int = MISSING
-    p_success: float = MISSING
-    goal_rollouts: int = MISSING
-    intermediate_band: list[float] = MISSING
-    generator_layers: list[int] = MISSING
-    discriminator_layers: list[int] = MISSING
-    latent_size: int | None = None
-    learning_rate: float = MISSING
-    batch_size: int = MISSING
-    pretrain_samples: int = MISSING
-    pretrain_uniform_share: float = MISSING
-    pretrain_iterations: int = MISSING
-    train_iterations: int = MISSING
-    generator_target: float = MISSING
-    buffer_min_distance: float = MISSING
-
-
-@dataclass
-class ALPGMMTeacherConfig:
-    _target_: str = MISSING
-    _partial_: bool = True
-    p_rand: float = MISSING
-    n_rollout: int = MISSING
-    buffer_size: int = MISSING
-    components_min: int = MISSING
-    components_max: int = MISSING
-    criterion: str = MISSING
-    em_inits: int = MISSING
-
-
-@dataclass
-class EnvConfig:
-    _target_: str = MISSING
-    _partial_: bool = True
-    id: str = MISSING
-    product: bool = False
-    max_episode_steps: int | None = None
-
-
-@dataclass
-class BoxCellsConfig:
-    x: list[int] = MISSING
-    y: list[int] = MISSING
-
-
-@dataclass
-class TwoDoorEnvConfig(EnvConfig):
-    """``env=two_door``: the generic keys and the two-door env's own."""
-
-    action_map: str = "rounded"
-    box: BoxCellsConfig = field(default_factory=BoxCellsConfig)
-
-
-@dataclass
-class SACConfig:
-    _target_: str = MISSING
-    _partial_: bool = True
-    _convert_: str = "all"
-    policy: str = "MlpPolicy"
-    gamma: float = MISSING
-    learning_rate: float = MISSING
-    buffer_size: int = MISSING
-    batch_size: int = MISSING
-    learning_starts: int = MISSING
-    train_freq: int = MISSING
-    ent_coef: Any = "auto"  # "auto", "auto_<init>" or a number
-    policy_kwargs: dict[str, Any] = field(default_factory=dict)
-    device: str = "cpu"
-    verbose: int = 0
-
-
-@dataclass
-class SbxSACConfig(SACConfig):
-    """``learner=sbx_sac`` (:class:`rmsprl.sbx_sac.SAC`): SB3's keys and ``updates_per_call``."""
-
-    updates_per_call: int = 1
-
-
-@dataclass
-class RunnerConfig:
-    _target_: str = MISSING
-    _partial_: bool = True
-    n_step: int = MISSING
-    iterations: int = MISSING
-    eval_every: int = MISSING
-    keep_checkpoints: int = 2
-    progress_bar: bool = True
-
-
-@dataclass
-class EvaluationConfig:
-    _target_: str = MISSING
-    _partial_: bool = True
-    episodes: int = MISSING
-    seed: int = MISSING
-    deterministic: bool = False
-
-
-SCHEMAS: dict[str, type] = {
-    "rmsprl.teachers.SelfPacedTeacher": SelfPacedTeacherConfig,
-    "rmsprl.teachers.DefaultTeacher": DefaultTeacherConfig,
-    "rmsprl.teachers.GoalGANTeacher": GoalGANTeacherConfig,
-    "rmsprl.teachers.ALPGMMTeacher": ALPGMMTeacherConfig,
-    "gymnasium.make": EnvConfig,
-    "stable_baselines3.SAC": SACConfig,
-    "rmsprl.sbx_sac.SAC": SbxSACConfig,
-    "rmsprl.runner.CurriculumRunner": RunnerConfig,
-    "rmsprl.evaluation.Evaluator": EvaluationConfig,
-}
-
-# Envs built by gymnasium.make, by id: an env with keys of its own has a schema of its own.
-ENV_SCHEMAS: dict[str, type] = {"rmsprl/TwoDoor-v0": TwoDoorEnvConfig}
-
-GROUPS = ("env", "teacher", "learner", "runner", "evaluation")
+from rmsprl import CONF_DIR, limits
+from rmsprl.config_errors import first_line
+from rmsprl.errors import ConfigError, full_key
 
 
 @dataclass(frozen=True)
@@ -229,27 +73,351 @@ def _number(x: float) -> str:
     return str(int(x)) if float(x).is_integer() and abs(x) >= 1 else repr(x)
 
 
+def bounded(bound: Bound, default: Any = MISSING) -> Any:
+    """A field whose values :func:`validate` checks against ``bound``."""
+    return field(default=default, metadata={"bound": bound})
+
+
+def nested(schema: type) -> Any:
+    """A field holding a node of ``schema`` that is usually an interpolation (``${case.target}``):
+    typed ``Any`` for Hydra, which assigns the resolved node when it instantiates, and checked
+    against ``schema`` by :func:`validate`."""
+    return field(default=MISSING, metadata={"schema": schema})
+
+
 _POSITIVE = Bound(0, math.inf, low_open=True)
 _DISCOUNT = Bound(0, 1, low_open=True)
-_SAC_BOUNDS = {
-    "gamma": _DISCOUNT,
-    "learning_rate": _POSITIVE,
-    "buffer_size": Bound(1, limits.MAX_BUFFER_SIZE, integer=True),
-    "batch_size": Bound(1, limits.MAX_BATCH_SIZE, integer=True),
-    "learning_starts": Bound(0, limits.MAX_ENV_STEPS, integer=True),
-    "train_freq": Bound(1, limits.MAX_N_STEP, integer=True),
-}
-# The ranges of the keys whose objects do not check them, by ``_target_`` as in SCHEMAS.
-BOUNDS: dict[str, dict[str, Bound]] = {
-    "gymnasium.make": {
-        "max_episode_steps": Bound(1, limits.MAX_EPISODE_STEPS, integer=True, nullable=True)
+
+
+# -------------------------------------------------------------------------------- distributions
+
+
+@dataclass
+class GaussianConfig:
+    _target_: str = MISSING
+    mean: list[float] = MISSING
+    """the mean, one value per context coordinate"""
+    covariance: list[list[float]] = MISSING
+    """the covariance matrix, positive definite"""
+
+
+# ------------------------------------------------------------------------------------- teachers
+
+
+@dataclass
+class OptimizerConfig:
+    method: str = "trust-constr"
+    """scipy.optimize.minimize's method for the constrained update"""
+    options: dict[str, Any] = field(default_factory=dict)
+    """the method's options (gtol, xtol, maxiter, ...)"""
+
+
+@dataclass
+class SelfPacedTeacherConfig:
+    """``teacher=spdl|intermediate_sprl|rm_sprl|rm_sprl_published``, SPEC §2."""
+
+    _target_: str = "rmsprl.teachers.SelfPacedTeacher"
+    _partial_: bool = True
+    initial: Any = nested(GaussianConfig)
+    """ρ_0, the distribution the curriculum starts from"""
+    target: Any = nested(GaussianConfig)
+    """μ, the distribution the curriculum moves to"""
+    estimator: str = MISSING
+    """episode (SPDL), intermediate (its per-transition variant) or rm (Ĵ_RM)"""
+    epsilon: float = MISSING
+    """ε, the trust region's bound on the KL of one update"""
+    zeta: float = MISSING
+    """ζ, α's share of the expected return"""
+    k_alpha: int = MISSING
+    """K_α, the updates with α = 0 before α follows the return"""
+    k_offset: int = MISSING
+    """K_OFFSET, the iterations before the first update"""
+    sigma_lb: list[float] = MISSING
+    """σ_LB, the lower bound on each coordinate's std while the KL to μ exceeds kl_lb"""
+    kl_lb: float = MISSING
+    """D_KL-LB, the KL to μ below which σ_LB no longer holds"""
+    gamma: float = MISSING
+    """the discount of the returns the teacher estimates"""
+    optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
+    """the constrained update's optimiser"""
+    alpha_performance: str = "clip"
+    """how α reads the return: clip (max(0, ·)) or abs (|·|)"""
+    alpha_discount: bool = True
+    """α's numerator is γ · mean return (true) or the mean return (false)"""
+    alpha_max: float | None = None
+    """an upper bound on α, or null"""
+    alpha_offset: str = "after_k_alpha"
+    """after_k_alpha or at_k_alpha: the update from which α > 0"""
+    trust_region_kl: str = "new_old"
+    """new_old: KL(ρ_new ‖ ρ_old) <= ε; old_new: KL(ρ_old ‖ ρ_new)"""
+    warmup_episodes: str = "drop"
+    """drop or keep the episodes of the iterations before K_OFFSET"""
+    importance_weights: str = "truncated"
+    """truncated (the densities of the Gaussians truncated to the context bounds) or gaussian"""
+
+
+@dataclass
+class DefaultTeacherConfig:
+    """``teacher=default|default_star``: the target distribution throughout."""
+
+    _target_: str = "rmsprl.teachers.DefaultTeacher"
+    _partial_: bool = True
+    target: Any = nested(GaussianConfig)
+    """μ, the distribution every context is drawn from"""
+
+
+@dataclass
+class GoalGANTeacherConfig:
+    """``teacher=goal_gan`` (Florensa et al.), supplement Table 3."""
+
+    _target_: str = "rmsprl.teachers.GoalGANTeacher"
+    _partial_: bool = True
+    initial: Any = nested(GaussianConfig)
+    """the distribution of the pretraining goals that are not uniform"""
+    noise: float = MISSING
+    """δ_NOISE, the noise std added to generated goals, as a share of each bound's range"""
+    n_rollout: int = MISSING
+    """n_ROLLOUT, the training episodes between GAN refits"""
+    p_success: float = MISSING
+    """p_SUCCESS, the share of contexts replayed from mastered goals"""
+    goal_rollouts: int = MISSING
+    """rollouts per proposed goal to estimate its success rate"""
+    intermediate_band: list[float] = MISSING
+    """the success rates labelled intermediate, [low, high]"""
+    generator_layers: list[int] = MISSING
+    """the generator's hidden layers (ReLU; tanh output)"""
+    discriminator_layers: list[int] = MISSING
+    """the discriminator's hidden layers (LeakyReLU(0.1); linear output)"""
+    latent_size: int | None = None
+    """the generator's noise dimension; null: the context dimension"""
+    learning_rate: float = MISSING
+    """RMSprop's learning rate, both networks"""
+    batch_size: int = MISSING
+    """the GAN's batch size"""
+    pretrain_samples: int = MISSING
+    """goals of the pretraining"""
+    pretrain_uniform_share: float = MISSING
+    """the share of the pretraining goals drawn uniformly over the context space"""
+    pretrain_iterations: int = MISSING
+    """GAN iterations of the pretraining"""
+    train_iterations: int = MISSING
+    """GAN iterations of each refit"""
+    generator_target: float = MISSING
+    """c of the least-squares GAN"""
+    buffer_min_distance: float = MISSING
+    """a mastered goal joins the replay buffer only if farther than this share of the context
+    space's diagonal from every goal there"""
+
+
+@dataclass
+class ALPGMMTeacherConfig:
+    """``teacher=alp_gmm`` (Portelas et al.), supplement Table 3."""
+
+    _target_: str = "rmsprl.teachers.ALPGMMTeacher"
+    _partial_: bool = True
+    p_rand: float = MISSING
+    """p_RAND, the share of contexts drawn uniformly"""
+    n_rollout: int = MISSING
+    """n_ROLLOUT, the episodes between GMM fits"""
+    buffer_size: int = MISSING
+    """s_BUFFER, the episodes kept for the nearest-neighbour learning progress"""
+    components_min: int = MISSING
+    """the fewest GMM components tried"""
+    components_max: int = MISSING
+    """the most GMM components tried"""
+    criterion: str = MISSING
+    """aic or bic: how the number of components is chosen"""
+    em_inits: int = MISSING
+    """EM initialisations per fit"""
+
+
+# ----------------------------------------------------------------------------------------- envs
+
+
+@dataclass
+class EnvConfig:
+    """``env=<case>``: an env of :mod:`rmsprl.envs`, made by ``gymnasium.make``."""
+
+    _target_: str = "gymnasium.make"
+    _partial_: bool = True
+    id: str = MISSING
+    """the Gymnasium id"""
+    product: bool = False
+    """append the one-hot RM state to the observation (the product MDP; teachers that need it
+    set it)"""
+    max_episode_steps: int | None = bounded(
+        Bound(1, limits.MAX_EPISODE_STEPS, integer=True, nullable=True), None
+    )
+    """the episode cap; null: the registered one (two-door 4800, Swimmer 10000, HalfCheetah
+    2000 steps, SPEC §3)"""
+
+
+@dataclass
+class BoxCellsConfig:
+    x: list[int] = MISSING
+    """the box's first and last column, both inclusive"""
+    y: list[int] = MISSING
+    """its first and last row, both inclusive"""
+
+
+@dataclass
+class TwoDoorEnvConfig(EnvConfig):
+    """``env=two_door``: the generic keys and the two-door env's own."""
+
+    action_map: str = MISSING
+    """equal_bins (four equal bins of [-1, 1]) or rounded (the published env's
+    round-half-even(3 · (a + 1) / 2))"""
+    box: BoxCellsConfig = MISSING
+    """the box's cells"""
+
+
+# -------------------------------------------------------------------------------------- learners
+
+
+def _check_ent_coef(where: str, value: Any) -> None:
+    """SB3's ``ent_coef``: ``auto``, ``auto_<initial value>`` (> 0) or a number >= 0."""
+    text = str(value)
+    initial = text.removeprefix("auto_") if text.startswith("auto_") else None
+    try:
+        ok = (
+            text == "auto"
+            or (initial is not None and 0 < float(initial) < math.inf)
+            or (not isinstance(value, bool | str) and 0 <= float(value) < math.inf)
+        )
+    except ValueError:
+        ok = False
+    if not ok:
+        raise ConfigError(
+            where, f"must be auto, auto_<initial value > 0> or a finite number >= 0, got {value!r}"
+        )
+
+
+@dataclass
+class SACConfig:
+    """``learner=sac``: stable-baselines3's SAC with the case's settings (supplement B.1)."""
+
+    _target_: str = "stable_baselines3.SAC"
+    _partial_: bool = True
+    _convert_: str = "all"
+    policy: str = "MlpPolicy"
+    """SB3's policy class"""
+    gamma: float = bounded(_DISCOUNT)
+    """the discount"""
+    learning_rate: float = bounded(_POSITIVE)
+    """Adam's learning rate, every network"""
+    buffer_size: int = bounded(Bound(1, limits.MAX_BUFFER_SIZE, integer=True))
+    """transitions the replay buffer holds"""
+    batch_size: int = bounded(Bound(1, limits.MAX_BATCH_SIZE, integer=True))
+    """transitions per gradient step"""
+    learning_starts: int = bounded(Bound(0, limits.MAX_ENV_STEPS, integer=True))
+    """env steps of uniform random actions before training starts"""
+    train_freq: int = bounded(Bound(1, limits.MAX_N_STEP, integer=True))
+    """env steps per gradient step"""
+    ent_coef: Any = field(default="auto", metadata={"check": _check_ent_coef})
+    """auto (tuned, from 1.0), auto_<initial value> or a fixed number"""
+    policy_kwargs: dict[str, Any] = field(default_factory=dict)
+    """net_arch and activation_fn of the networks"""
+    device: str = "cpu"
+    """torch's device"""
+    verbose: int = 0
+    """SB3's verbosity"""
+
+
+@dataclass
+class SbxSACConfig(SACConfig):
+    """``learner=sbx_sac`` (:class:`rmsprl.sbx_sac.SAC`): SB3's keys and ``updates_per_call``."""
+
+    _target_: str = "rmsprl.sbx_sac.SAC"
+    updates_per_call: int = bounded(Bound(1, limits.MAX_UPDATES_PER_CALL, integer=True), 1)
+    """gradient steps per jitted call: trains every updates_per_call × train_freq env steps,
+    that many steps at once (SB3's update-to-data ratio)"""
+
+
+# ------------------------------------------------------------------------- runner and evaluation
+
+
+@dataclass
+class RunnerConfig:
+    """The curriculum loop (:class:`rmsprl.runner.CurriculumRunner`)."""
+
+    _target_: str = "rmsprl.runner.CurriculumRunner"
+    _partial_: bool = True
+    n_step: int = MISSING
+    """env steps per curriculum iteration (set by the budget)"""
+    iterations: int = MISSING
+    """curriculum iterations (set by the budget)"""
+    eval_every: int = MISSING
+    """evaluate the policy every this many iterations (and after the last)"""
+    keep_checkpoints: int = 2
+    """checkpoints kept in <run>/checkpoints (one per iteration boundary)"""
+    progress_bar: bool = True
+    """show a progress bar"""
+
+
+@dataclass
+class EvaluationConfig:
+    """Evaluation on fixed target contexts (:class:`rmsprl.evaluation.Evaluator`, SPEC §5)."""
+
+    _target_: str = "rmsprl.evaluation.Evaluator"
+    _partial_: bool = True
+    episodes: int = MISSING
+    """evaluation episodes, one per fixed context drawn from the target"""
+    seed: int = MISSING
+    """the seed of those contexts: the same set for every method and seed"""
+    deterministic: bool = False
+    """act with the policy's mean action"""
+
+
+# The schemas, by the Hydra group they are stored in (``/schema/<group>/<name>``).
+SCHEMAS: dict[str, dict[str, type]] = {
+    "teacher": {
+        "self_paced": SelfPacedTeacherConfig,
+        "default": DefaultTeacherConfig,
+        "goal_gan": GoalGANTeacherConfig,
+        "alp_gmm": ALPGMMTeacherConfig,
     },
-    "stable_baselines3.SAC": _SAC_BOUNDS,
-    "rmsprl.sbx_sac.SAC": {
-        **_SAC_BOUNDS,
-        "updates_per_call": Bound(1, limits.MAX_UPDATES_PER_CALL, integer=True),
-    },
+    "env": {"gymnasium": EnvConfig, "two_door": TwoDoorEnvConfig},
+    "learner": {"sac": SACConfig, "sbx_sac": SbxSACConfig},
+    "runner": {"curriculum": RunnerConfig},
+    "evaluation": {"target_contexts": EvaluationConfig},
 }
+GROUPS = tuple(SCHEMAS)
+
+
+def register_configs() -> None:
+    """Store every schema in Hydra's ConfigStore, for the YAML files' defaults lists."""
+    store = ConfigStore.instance()
+    for group, schemas in SCHEMAS.items():
+        for name, schema in schemas.items():
+            store.store(group=f"schema/{group}", name=name, node=schema)
+
+
+def compose_config(overrides: Sequence[str] = (), job_name: str | None = None) -> DictConfig:
+    """The app's config (``conf/config.yaml``) with ``overrides``, composed as
+    ``python -m rmsprl`` composes it, outside the app (reports, tools, tests)."""
+    register_configs()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None, job_name=job_name):
+        return compose("config", overrides=list(overrides))
+
+
+def field_docs(schema: type) -> dict[str, str]:
+    """Each field's documentation: the string literal below it in the class body (its own or
+    an ancestor's)."""
+    docs: dict[str, str] = {}
+    for cls in reversed(schema.__mro__[:-1]):
+        body = ast.parse(inspect.getsource(cls)).body[0].body  # type: ignore[attr-defined]
+        for item, after in zip(body, body[1:], strict=False):
+            if (
+                isinstance(item, ast.AnnAssign)
+                and isinstance(item.target, ast.Name)
+                and isinstance(after, ast.Expr)
+                and isinstance(after.value, ast.Constant)
+                and isinstance(after.value.value, str)
+            ):
+                docs[item.target.id] = " ".join(after.value.value.split())
+    return docs
+
+
 TOP_LEVEL_BOUNDS = {
     "seed": Bound(0, limits.MAX_SEED, integer=True),
     "torch_threads": Bound(1, limits.MAX_TORCH_THREADS, integer=True),
@@ -283,24 +451,6 @@ def _check_finite(where: str, value: Any) -> None:
         raise ConfigError(where, f"must be a finite number, got {value}")
 
 
-def _check_ent_coef(where: str, value: Any) -> None:
-    """SB3's ``ent_coef``: ``auto``, ``auto_<initial value>`` (> 0) or a number >= 0."""
-    text = str(value)
-    initial = text.removeprefix("auto_") if text.startswith("auto_") else None
-    try:
-        ok = (
-            text == "auto"
-            or (initial is not None and 0 < float(initial) < math.inf)
-            or (not isinstance(value, bool | str) and 0 <= float(value) < math.inf)
-        )
-    except ValueError:
-        ok = False
-    if not ok:
-        raise ConfigError(
-            where, f"must be auto, auto_<initial value > 0> or a finite number >= 0, got {value!r}"
-        )
-
-
 def validate(cfg: DictConfig) -> None:
     """Check the types, keys and ranges of every group with a schema; raise one ConfigError."""
     for name in ("seed", "torch_threads"):
@@ -313,21 +463,24 @@ def validate(cfg: DictConfig) -> None:
         node = cfg.get(group)
         if node is None:
             raise ConfigError(group, "is missing; choose one of the options in conf/")
-        target = str(node.get("_target_"))
-        schema = SCHEMAS.get(target)
-        if schema is EnvConfig:
-            schema = ENV_SCHEMAS.get(str(node.get("id")), EnvConfig)
-        if schema is None:
+        schema = OmegaConf.get_type(node)
+        if not dataclasses.is_dataclass(schema):
             continue
-        values = OmegaConf.to_container(node, resolve=True)
         try:
+            values = OmegaConf.to_container(node, resolve=True)
+            # Keys added with ``+`` are not in the schema: merging into a fresh one finds them.
             OmegaConf.merge(OmegaConf.structured(schema), _floats_in_matrices(values))
+            for item in dataclasses.fields(schema):
+                if "schema" in item.metadata and isinstance(values.get(item.name), dict):
+                    typed = {item.name: OmegaConf.structured(item.metadata["schema"])}
+                    OmegaConf.merge(typed, {item.name: _floats_in_matrices(values[item.name])})
         except OmegaConfBaseException as err:
-            key = re.search(r"full_key: (\S+)", str(err))
-            where = f"{group}.{key.group(1)}" if key and key.group(1) else group
-            raise ConfigError(where, str(err).splitlines()[0]) from None
+            key = full_key(err)
+            where = f"{group}.{key}" if key and not key.startswith(f"{group}.") else key or group
+            raise ConfigError(where, first_line(err)) from None
         _check_finite(group, values)
-        for key, bound in BOUNDS.get(target, {}).items():
-            bound.check(f"{group}.{key}", values.get(key))
-        if "ent_coef" in values and target in BOUNDS:
-            _check_ent_coef(f"{group}.ent_coef", values["ent_coef"])
+        for item in dataclasses.fields(schema):
+            if "bound" in item.metadata:
+                item.metadata["bound"].check(f"{group}.{item.name}", values.get(item.name))
+            if "check" in item.metadata and item.name in values:
+                item.metadata["check"](f"{group}.{item.name}", values[item.name])

@@ -4,10 +4,10 @@ from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
 from rmsprl import CONF_DIR as CONF
+from rmsprl import schema
 
 REPO = CONF.parent
 
@@ -24,13 +24,14 @@ TINY = [
 ]
 
 torch.set_num_threads(1)
+# The schemas conf/ extends, for the tests that compose configs with Hydra's API themselves.
+schema.register_configs()
 
 
 @pytest.fixture
 def compose_config():
     def _compose(*overrides: str) -> DictConfig:
-        with initialize_config_dir(config_dir=str(CONF), version_base=None):
-            return compose("config", overrides=list(overrides))
+        return schema.compose_config(overrides)
 
     return _compose
 

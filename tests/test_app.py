@@ -3,6 +3,8 @@ bad input stops before any work with one line naming the field."""
 
 import csv
 import json
+import subprocess
+import sys
 import tracemalloc
 from pathlib import Path
 
@@ -10,6 +12,7 @@ import numpy as np
 import pytest
 from conftest import CONF, TINY, run_app
 
+from rmsprl import run_files
 from rmsprl.__main__ import RunFailed, build_runner, check
 from rmsprl.run_files import TIMING_COLUMNS, metric_columns
 from rmsprl.teachers import ALPGMMTeacher, DefaultTeacher, GoalGANTeacher, SelfPacedTeacher
@@ -145,6 +148,10 @@ def comparable(rows: list[dict]) -> list[dict]:
         ("case.initial.mean=[9.0,0.0]", "case.initial.mean: [9.0, 0.0] lies outside"),
         ("teacher.epsilon=abc", "teacher.epsilon: Value 'abc' of type 'str' could not be"),
         ("+teacher.epsilonn=0.1", "teacher.epsilonn: Key 'epsilonn' not in"),
+        ("teacher.epsilonn=0.1", "teacher.epsilonn: Key 'epsilonn' not in"),
+        ("case.self_paced.epsilon=abc", "case.self_paced.epsilon: Value 'abc' of type 'str'"),
+        ("case.target.mean=[a,0.0]", "case.target.mean[0]: Value 'a' of type 'str'"),
+        ("learner.batch_size=big", "learner.batch_size: Value 'big' of type 'str' could not"),
         ("env.product=maybe", "env.product: Value 'maybe' is not a valid bool"),
         ("teacher.k_alpha=-1", "teacher.k_alpha: must be an integer >= 0"),
         ("evaluation.episodes=0", "evaluation.episodes: must be an integer >= 1"),
@@ -256,3 +263,18 @@ def test_an_unknown_option_is_refused_in_one_line_with_the_choices(tmp_path, ove
     [printed] = result.stderr.strip().splitlines()
     assert printed.startswith(f"rmsprl: invalid config: {line}")
     assert result.stdout == "" and not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("multirun", [False, True], ids=["run", "multirun"])
+def test_the_app_runs_in_the_directory_run_files_names(tmp_path, multirun):
+    """hydra.run.dir and hydra.sweep.subdir are rmsprl.run_files.run_path's layout."""
+    overrides = ["case=swimmer", "teacher=spdl", "teacher.epsilon=0", "runner.progress_bar=false"]
+    seeds = ["seed=3,4"] if multirun else ["seed=3"]
+    command = [sys.executable, "-m", "rmsprl", *(["-m"] if multirun else []), *overrides, *seeds]
+    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert result.returncode != 0  # refused: teacher.epsilon=0, recorded where the run would be
+    for seed in (3, 4) if multirun else (3,):
+        where = run_files.run_directory(
+            tmp_path / "outputs", "swimmer", "spdl", "quick", seed, overrides
+        )
+        assert (where / run_files.FAILURE_FILE).is_file(), result.stderr

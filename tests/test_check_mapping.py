@@ -11,17 +11,17 @@ import pytest
 from conftest import CONF, TINY
 
 from rmsprl.__main__ import build_runner
-from rmsprl.check_mapping import (
-    ProbeSettings,
-    derived_mapping,
-    expert_mapping,
-    grid_probes,
-    probe_mapping,
-)
 from rmsprl.envs import HALF_CHEETAH_ID, SWIMMER_ID, TWO_DOOR_ID
 from rmsprl.envs.two_door import TWO_DOOR_MACHINE, TWO_DOOR_MAPPING
 from rmsprl.errors import ConfigError
 from rmsprl.reward_machines import ContextMapping
+from rmsprl.reward_machines.derive import (
+    ProbeSettings,
+    derived_mapping,
+    expert_mapping,
+    probe_mapping,
+    probes_for,
+)
 from rmsprl.reward_machines.probe import MappingProbe
 
 # MuJoCo probing kept small: two short rollouts, a coarse sweep grid.
@@ -101,7 +101,7 @@ def test_derived_two_door_sets_follow_the_geometry(envs):
 
 def test_only_reachable_rm_states_are_probed_on_the_grid(envs):
     env = envs["two_door"]
-    probes = grid_probes(env, ProbeSettings())
+    probes = env.unwrapped.probe_set(ProbeSettings())
     probe = MappingProbe(TWO_DOOR_MACHINE, env.unwrapped.label, probes, 0, 2, 32)
     rows_of_q0 = {probes.steps[t][0][1] for t in np.flatnonzero(probe.reachable[0])}
     assert rows_of_q0 == set(range(31, 40))  # q0 never leaves the start room
@@ -182,3 +182,23 @@ def test_mapping_derived_ignores_case_mapping_and_refuses_bad_settings(compose_c
     assert mapping[(0, 0)] == (1,) and mapping[(1, 2)] == (0,)
     with pytest.raises(ConfigError, match=r"^mapping\.probe\.pairs: must be an integer >= 1"):
         build_runner(compose_config("mapping=derived", "mapping.probe.pairs=0"), tmp_path / "b")
+
+
+def test_an_env_without_a_probe_set_is_refused_naming_the_env():
+    with pytest.raises(ConfigError, match=r"^env: CartPoleEnv has no probe_set\(settings\)"):
+        probes_for(gymnasium.make("CartPole-v1").unwrapped, ProbeSettings())
+
+
+def test_a_training_run_does_not_import_the_command_line_tool():
+    command = "import sys, rmsprl.__main__; print('rmsprl.check_mapping' in sys.modules)"
+    result = subprocess.run([sys.executable, "-c", command], capture_output=True, text=True)
+    assert result.stdout.strip() == "False", result.stderr
+
+
+def test_the_reward_machines_and_teachers_import_no_hydra():
+    command = (
+        "import sys, rmsprl.reward_machines.derive, rmsprl.teachers; "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('hydra', 'omegaconf')))"
+    )
+    result = subprocess.run([sys.executable, "-c", command], capture_output=True, text=True)
+    assert result.stdout.strip() == "[]", result.stderr

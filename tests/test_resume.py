@@ -254,3 +254,20 @@ def test_a_second_process_on_the_same_run_waits_for_the_first(tmp_path):
     assert second.wait(timeout=300) == 0
     with (run_dir / "metrics.csv").open() as f:
         assert [r["iteration"] for r in csv.DictReader(f)] == ["1", "2", "3"]
+
+
+def test_a_run_recorded_with_a_moved_target_is_the_same_run(compose_config, tmp_path):
+    """conf/mapping's builders moved from rmsprl.check_mapping: older runs still resume."""
+    from omegaconf import OmegaConf
+
+    from rmsprl.errors import ConfigError
+    from rmsprl.run_directory import check_same_config
+
+    config = OmegaConf.to_container(compose_config(*RESUMABLE), resolve=True)
+    assert config["mapping"]["_target_"] == "rmsprl.reward_machines.derive.expert_mapping"
+    recorded = {**config, "mapping": {**config["mapping"]}}
+    recorded["mapping"]["_target_"] = "rmsprl.check_mapping.expert_mapping"
+    check_same_config(config, recorded, tmp_path, "run_config.yaml")
+    recorded["mapping"]["_target_"] = "rmsprl.check_mapping.derived_mapping"
+    with pytest.raises(ConfigError, match="mapping._target_"):
+        check_same_config(config, recorded, tmp_path, "run_config.yaml")

@@ -1,7 +1,7 @@
 # F derived by probing the env's labelling function (`python -m rmsprl.check_mapping` prints it
 # beside the expert's): per RM transition, the context coordinates found to decide it. Seeded
 # on its own, so every run seed trains with the same F; case.mapping is ignored.
-_target_: rmsprl.check_mapping.derived_mapping
+_target_: rmsprl.reward_machines.derive.derived_mapping
 _partial_: true
 _convert_: all
 probe:

@@ -1,11 +1,13 @@
 # @package _global_
 # ALP-GMM (Portelas et al. 2019): a Gaussian mixture over (context, absolute learning progress)
 # and a bandit over its Gaussians, on the plain MDP. No target distribution.
+defaults:
+  - /schema/teacher/alp_gmm@teacher
+  - _self_
+
 env:
   product: false
 teacher:
-  _target_: rmsprl.teachers.ALPGMMTeacher
-  _partial_: true
   # The case's numbers (supplement Table 3).
   p_rand: ${case.alp_gmm.p_rand}            # p_RAND: share of contexts drawn uniformly
   n_rollout: ${case.alp_gmm.n_rollout}      # n_ROLLOUT: episodes between GMM fits

@@ -1,8 +1,10 @@
 # @package _global_
 # Default: no curriculum, contexts drawn from the target distribution, on the plain MDP.
+defaults:
+  - /schema/teacher/default@teacher
+  - _self_
+
 env:
   product: false
 teacher:
-  _target_: rmsprl.teachers.DefaultTeacher
-  _partial_: true
   target: ${case.target}

@@ -1,11 +1,13 @@
 # @package _global_
 # GoalGAN (Florensa et al. 2018): a goal GAN proposing contexts of intermediate difficulty, on
 # the plain MDP. No target distribution: it aims at the whole context space (supplement B.1).
+defaults:
+  - /schema/teacher/goal_gan@teacher
+  - _self_
+
 env:
   product: false
 teacher:
-  _target_: rmsprl.teachers.GoalGANTeacher
-  _partial_: true
   initial: ${case.initial}
   # The case's numbers (supplement Table 3).
   noise: ${case.goal_gan.noise}            # δ_NOISE: noise std as a share of each bound's range

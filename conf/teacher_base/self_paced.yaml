@@ -2,8 +2,11 @@
 # its ζ, how its α reads the return, and its MDP. The numbers are the case's (supplement
 # Table 1); the protocol's (conf/protocol/) are the ones where the published code and the
 # supplement's text differ.
-_target_: rmsprl.teachers.SelfPacedTeacher
-_partial_: true
+# Each key's type and meaning: rmsprl/schema.py, SelfPacedTeacherConfig.
+defaults:
+  - /schema/teacher/self_paced@_here_
+  - _self_
+
 initial: ${case.initial}
 target: ${case.target}
 epsilon: ${case.self_paced.epsilon}

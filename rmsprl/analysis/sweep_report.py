@@ -255,14 +255,13 @@ def _source_key(cfg: DictConfig, key: str) -> str:
 
 
 def _composed(choices: dict[str, str]) -> DictConfig | None:
-    from hydra import compose, initialize_config_dir
+    from rmsprl.schema import compose_config
 
     overrides = [
         f"{group}={choices[group]}" for group in ("case", "teacher", "budget") if choices.get(group)
     ]
     try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
-            return compose("config", overrides=overrides)
+        return compose_config(overrides)
     except Exception as err:  # not this project's configs: keep the overrides as they are
         log.warning(
             "cannot compose %s from %s (%s); keys kept as overridden", overrides, CONF_DIR, err

@@ -15,11 +15,10 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
-from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
-from rmsprl import CONF_DIR
 from rmsprl.analysis.markdown import markdown_table, section
+from rmsprl.schema import compose_config
 
 log = logging.getLogger(__name__)
 
@@ -34,8 +33,7 @@ def load(case: str, teacher: str = "rm_sprl") -> DictConfig:
     published code differs (README, "Two protocols") the default protocol runs other values.
     """
     overrides = [f"case={case}", f"teacher={teacher}", "budget=paper", "protocol=paper"]
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
-        return compose("config", overrides=overrides)
+    return compose_config(overrides)
 
 
 def _diagonal(matrix: Any) -> list[float]:

@@ -6,7 +6,7 @@ unless it is already set.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium
 import mujoco
@@ -16,6 +16,10 @@ from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
 from rmsprl.envs.contexts import context_from_options
 from rmsprl.reward_machines import ContextMapping, RewardMachine
+from rmsprl.reward_machines.probe import ProbeSet
+
+if TYPE_CHECKING:
+    from rmsprl.reward_machines.derive import ProbeSettings
 
 
 def check_render_mode(render_mode: str | None, allowed: list[str]) -> None:
@@ -157,3 +161,52 @@ class ContextualMujocoEnv(gymnasium.Env):
         """Close the inner env's renderer."""
         self._inner.close()
         super().close()
+
+    def rollout_transitions(self, settings: ProbeSettings) -> list[tuple]:
+        """``(x, a, x')`` of short rollouts: even ones take random actions, odd ones a constant
+        one. The context does not change the dynamics (only the labels): the bounds' centre."""
+        rng = np.random.default_rng([settings.seed, 0])
+        low, high = self._context_bounds()
+        centre = np.clip((low + high) / 2.0, low, high)
+        space = self.action_space
+        steps = []
+        for r in range(settings.rollouts):
+            self.reset(seed=settings.seed + r, options={"context": centre})
+            constant = rng.uniform(space.low, space.high)
+            for _ in range(settings.rollout_steps):
+                action = rng.uniform(space.low, space.high) if r % 2 == 0 else constant
+                x = self.x_position
+                self.step(action)
+                steps.append((x, action, self.x_position))
+        return steps
+
+    def probe_set(self, settings: ProbeSettings) -> ProbeSet:
+        """Rollout steps, plus steps ending just either side of every swept flag position and
+        at positions drawn around the context bounds (each with a rollout step's move and
+        action), for :mod:`rmsprl.reward_machines.derive`."""
+        rng = np.random.default_rng([settings.seed, 1])
+        low, high = self._context_bounds()
+        rollouts = self.rollout_transitions(settings)
+        sweeps = tuple(np.linspace(low[i], high[i], settings.grid_points) for i in range(low.size))
+        ends = []
+        for values in sweeps:
+            gap = 1e-3 * float(np.min(np.diff(values)))
+            ends.extend(np.concatenate((values - gap, values + gap)))
+        margin = 0.1 * float(high.max() - low.min())
+        ends.extend(rng.uniform(low.min() - margin, high.max() + margin, size=settings.samples))
+        borrowed = rng.integers(len(rollouts), size=len(ends))
+        steps = list(rollouts)
+        for x_next, k in zip(ends, borrowed, strict=True):
+            x, action, x_after = rollouts[k]
+            steps.append((float(x_next) - (x_after - x), action, float(x_next)))
+
+        def describe(step: tuple[Any, Any, Any]) -> str:
+            x, action, x_next = step
+            return f"x={x:.4f} a={np.array2string(np.asarray(action), precision=2)} x'={x_next:.4f}"
+
+        return ProbeSet(
+            steps=tuple(steps), low=low, high=high, sweep_values=sweeps, describe=describe
+        )
+
+    def _context_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.context_space.low.astype(np.float64), self.context_space.high.astype(np.float64)

@@ -6,7 +6,7 @@ import math
 import operator
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium
 import numpy as np
@@ -15,6 +15,10 @@ from gymnasium import spaces
 from rmsprl.envs.contexts import context_from_options
 from rmsprl.errors import ConfigError
 from rmsprl.reward_machines import ContextMapping, RewardMachine, RewardMachineWrapper
+from rmsprl.reward_machines.probe import ProbeSet
+
+if TYPE_CHECKING:
+    from rmsprl.reward_machines.derive import ProbeSettings
 
 GRID_SIZE = 40
 START = (20, 35)
@@ -317,6 +321,35 @@ class TwoDoorEnv(gymnasium.Env):
         self._paint(frame, *self.position, COLOURS["agent"], margin=1)
         return frame
 
+    def probe_set(self, settings: ProbeSettings) -> ProbeSet:
+        """Every cell and move of the grid, moved by the env itself; the doors at every column
+        (:mod:`rmsprl.reward_machines.derive` derives and checks F on these)."""
+        self.reset(seed=settings.seed)
+        start = self.position
+        steps = []
+        for y in range(GRID_SIZE):
+            for x in range(GRID_SIZE):
+                for move, name in enumerate(self.MOVES):
+                    self.position = (x, y)
+                    self.step(self.action_for(name))
+                    steps.append(((x, y), move, self.position))
+        positions = door_positions()
+        low = self.context_space.low.astype(np.float64)
+        high = self.context_space.high.astype(np.float64)
+
+        def describe(step: tuple[Any, Any, Any]) -> str:
+            s, move, s_next = step
+            return f"s={s} a={self.MOVES[move]} s'={s_next}"
+
+        return ProbeSet(
+            steps=tuple(steps),
+            low=low,
+            high=high,
+            sweep_values=tuple(positions for _ in range(low.size)),
+            start=start,
+            describe=describe,
+        )
+
     def _draw_background(self) -> np.ndarray:
         cells = np.empty((GRID_SIZE, GRID_SIZE, 3), dtype=np.uint8)
         cells[:] = COLOURS["floor"]
@@ -344,6 +377,17 @@ class TwoDoorEnv(gymnasium.Env):
         top, left = y * CELL_PIXELS + margin, x * CELL_PIXELS + margin
         size = CELL_PIXELS - 2 * margin
         frame[top : top + size, left : left + size] = colour
+
+
+def door_positions() -> np.ndarray:
+    """One context value per door column: the middle of the values ``door_column`` maps there.
+
+    Sweeping a door coordinate over these puts the door, and so each of its edges, at every
+    column the context bounds allow.
+    """
+    fine = np.linspace(CONTEXT_LOW, CONTEXT_HIGH, 1601)
+    columns = np.array([door_column(c) for c in fine])
+    return np.array([np.median(fine[columns == k]) for k in np.unique(columns)])
 
 
 def make_two_door(

@@ -26,7 +26,7 @@ from threadpoolctl import threadpool_limits
 
 from rmsprl.distributions import GaussianContextDistribution
 from rmsprl.episodes import Episode
-from rmsprl.errors import ConfigError
+from rmsprl.errors import require
 from rmsprl.teachers.base import Teacher
 from rmsprl.teachers.goal_gan import recent_context_metrics
 
@@ -50,26 +50,26 @@ class ALPGMMTeacher(Teacher):
         **runtime: Any,
     ) -> None:
         super().__init__(**runtime)
-        _require(0.0 <= p_rand <= 1.0, "p_rand", f"must be in [0, 1], got {p_rand}")
+        require(0.0 <= p_rand <= 1.0, "p_rand", f"must be in [0, 1], got {p_rand}")
         for name, value in (
             ("n_rollout", n_rollout),
             ("buffer_size", buffer_size),
             ("components_min", components_min),
             ("em_inits", em_inits),
         ):
-            _require(_is_count(value), name, f"must be an integer >= 1, got {value!r}")
-        _require(
+            require(_is_count(value), name, f"must be an integer >= 1, got {value!r}")
+        require(
             _is_count(components_max) and components_max >= components_min,
             "components_max",
             f"must be an integer >= components_min ({components_min}), got {components_max!r}",
         )
-        _require(
+        require(
             components_min <= n_rollout,
             "components_min",
             f"must be <= n_rollout ({n_rollout}): a mixture needs a point per component, "
             f"got {components_min}",
         )
-        _require(
+        require(
             criterion in CRITERIA,
             "criterion",
             f"must be one of {sorted(CRITERIA)}, got {criterion!r}",
@@ -221,8 +221,3 @@ class ALPGMMTeacher(Teacher):
 
 def _is_count(value: Any) -> bool:
     return isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= 1
-
-
-def _require(condition: bool, field: str, message: str) -> None:
-    if not condition:
-        raise ConfigError(field, message)

@@ -32,7 +32,7 @@ from torch import nn
 
 from rmsprl.distributions import GaussianContextDistribution
 from rmsprl.episodes import Episode
-from rmsprl.errors import ConfigError
+from rmsprl.errors import require
 from rmsprl.teachers.base import Teacher
 
 log = logging.getLogger(__name__)
@@ -68,20 +68,20 @@ class GoalGANTeacher(Teacher):
         super().__init__(**runtime)
         self._check_in_bounds("initial", initial)
         band = [float(b) for b in intermediate_band]
-        _require(
+        require(
             len(band) == 2 and 0.0 <= band[0] <= band[1] <= 1.0,
             "intermediate_band",
             f"must be [low, high] with 0 <= low <= high <= 1, got {band}",
         )
-        _require(noise >= 0.0, "noise", f"must be >= 0, got {noise}")
-        _require(0.0 <= p_success <= 1.0, "p_success", f"must be in [0, 1], got {p_success}")
-        _require(
+        require(noise >= 0.0, "noise", f"must be >= 0, got {noise}")
+        require(0.0 <= p_success <= 1.0, "p_success", f"must be in [0, 1], got {p_success}")
+        require(
             0.0 <= pretrain_uniform_share <= 1.0,
             "pretrain_uniform_share",
             f"must be in [0, 1], got {pretrain_uniform_share}",
         )
-        _require(learning_rate > 0.0, "learning_rate", f"must be > 0, got {learning_rate}")
-        _require(
+        require(learning_rate > 0.0, "learning_rate", f"must be > 0, got {learning_rate}")
+        require(
             buffer_min_distance >= 0.0,
             "buffer_min_distance",
             f"must be >= 0, got {buffer_min_distance}",
@@ -94,7 +94,7 @@ class GoalGANTeacher(Teacher):
             ("pretrain_iterations", pretrain_iterations, 0),
             ("train_iterations", train_iterations, 1),
         ):
-            _require(
+            require(
                 _is_int(value) and value >= least,
                 name,
                 f"must be an integer >= {least}, got {value!r}",
@@ -104,13 +104,13 @@ class GoalGANTeacher(Teacher):
             "discriminator_layers": discriminator_layers,
         }
         for name, sizes in layers.items():
-            _require(
+            require(
                 all(_is_int(s) and s >= 1 for s in sizes),
                 name,
                 f"must be a list of layer widths >= 1, got {list(sizes)}",
             )
         latent_size = self.context_dim if latent_size is None else latent_size
-        _require(
+        require(
             _is_int(latent_size) and latent_size >= 1,
             "latent_size",
             f"must be an integer >= 1 or null, got {latent_size!r}",
@@ -439,8 +439,3 @@ def _array(values: Sequence[float]) -> np.ndarray:
 
 def _is_int(value: Any) -> bool:
     return isinstance(value, int | np.integer) and not isinstance(value, bool)
-
-
-def _require(condition: bool, field: str, message: str) -> None:
-    if not condition:
-        raise ConfigError(field, message)

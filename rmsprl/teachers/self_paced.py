@@ -34,7 +34,7 @@ from rmsprl.distributions import (
     marginal,
 )
 from rmsprl.episodes import Episode, EpisodeBatch, episode_from_state, episode_state
-from rmsprl.errors import ConfigError
+from rmsprl.errors import ConfigError, require
 from rmsprl.reward_machines import ContextMapping
 from rmsprl.teachers.base import Teacher, distribution_metrics
 
@@ -360,19 +360,19 @@ class SelfPacedTeacher(Teacher):
         ):
             if value not in allowed:
                 raise ConfigError(field, f"got {value!r}; allowed: {', '.join(sorted(allowed))}")
-        _require(epsilon > 0, "epsilon", f"must be > 0, got {epsilon}")
-        _require(zeta >= 0, "zeta", f"must be >= 0, got {zeta}")
-        _require(_is_count(k_alpha), "k_alpha", f"must be an integer >= 0, got {k_alpha}")
-        _require(_is_count(k_offset), "k_offset", f"must be an integer >= 0, got {k_offset}")
-        _require(kl_lb >= 0, "kl_lb", f"must be >= 0, got {kl_lb}")
-        _require(0 < gamma <= 1, "gamma", f"must be in (0, 1], got {gamma}")
-        _require(
+        require(epsilon > 0, "epsilon", f"must be > 0, got {epsilon}")
+        require(zeta >= 0, "zeta", f"must be >= 0, got {zeta}")
+        require(_is_count(k_alpha), "k_alpha", f"must be an integer >= 0, got {k_alpha}")
+        require(_is_count(k_offset), "k_offset", f"must be an integer >= 0, got {k_offset}")
+        require(kl_lb >= 0, "kl_lb", f"must be >= 0, got {kl_lb}")
+        require(0 < gamma <= 1, "gamma", f"must be in (0, 1], got {gamma}")
+        require(
             alpha_max is None or alpha_max > 0,
             "alpha_max",
             f"must be > 0 or null, got {alpha_max}",
         )
         sigma_lb = np.asarray(sigma_lb, dtype=np.float64)
-        _require(
+        require(
             sigma_lb.shape == (self.context_dim,) and bool(np.all(sigma_lb >= 0)),
             "sigma_lb",
             f"must be {self.context_dim} values >= 0 (one per context coordinate), "
@@ -624,11 +624,6 @@ class SelfPacedTeacher(Teacher):
         self.failed_updates = int(state["failed_updates"])
         self.skipped_updates = int(state["skipped_updates"])
         self.held = [episode_from_state(e) for e in state.get("held", [])]
-
-
-def _require(condition: bool, field: str, message: str) -> None:
-    if not condition:
-        raise ConfigError(field, message)
 
 
 def _is_count(value: Any) -> bool:
