@@ -12,22 +12,21 @@ from __future__ import annotations
 import argparse
 import re
 import statistics
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+from rmsprl.schema import compose_config
+
 # What a summary line looks like: ``name: value`` then, optionally, a unit and the spread.
 LINE = re.compile(r"^(?P<name>[a-z0-9_]+): (?P<value>[-+0-9.eE]+|nan)(?: .*)?$")
 
 
 def load_config(*overrides: str) -> DictConfig:
-    with initialize_config_dir(config_dir=str(CONF), version_base=None):
-        return compose("config", overrides=list(overrides))
+    """The app's config with ``overrides``, as ``python -m rmsprl`` composes it."""
+    return compose_config(overrides)
 
 
 def summary(values: Sequence[float]) -> str:
@@ -74,12 +73,24 @@ def parse_lines(text: str) -> dict[str, float]:
 
 
 def parse_args(
-    parser: argparse.ArgumentParser,
+    description: str,
     argv: Sequence[str] | None,
     full: dict[str, Any],
     quick: dict[str, Any],
+    *,
+    cases: Sequence[str] | None = None,
+    extra: Callable[[argparse.ArgumentParser], None] | None = None,
 ) -> argparse.Namespace:
-    """Parse ``argv`` with a ``--quick`` flag; options left unset take ``quick`` or ``full``."""
+    """Parse ``argv``: the cases to measure (when ``cases`` is given; all of them by default),
+    one integer option per setting of ``full`` (``--n-step`` for ``n_step``), ``extra``'s
+    options and ``--quick``; settings left unset take ``quick``'s or ``full``'s value."""
+    parser = argparse.ArgumentParser(description=description.splitlines()[0])
+    if cases is not None:
+        parser.add_argument("cases", nargs="*", default=list(cases))
+    for key in full:
+        parser.add_argument(f"--{key.replace('_', '-')}", type=int)
+    if extra is not None:
+        extra(parser)
     parser.add_argument(
         "--quick", action="store_true", help="a smoke run in seconds: tiny budgets, 1-2 repeats"
     )

@@ -101,11 +101,7 @@ def measure(args: argparse.Namespace) -> list[Figure]:
 
 
 def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("cases", nargs="*", default=list(CASES))
-    parser.add_argument("--steps", type=int)
-    parser.add_argument("--repeats", type=int)
-    return parse_args(parser, argv, FULL, QUICK)
+    return parse_args(__doc__, argv, FULL, QUICK, cases=CASES)
 
 
 if __name__ == "__main__":

@@ -76,13 +76,10 @@ def measure(args: argparse.Namespace) -> list[Figure]:
 
 
 def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("cases", nargs="*", default=list(CASES))
-    parser.add_argument("--steps", type=int)
-    parser.add_argument("--repeats", type=int)
-    parser.add_argument("--learning-starts", type=int)
-    parser.add_argument("--sbx-cases", nargs="*", default=["two_door", "swimmer"])
-    return parse_args(parser, argv, FULL, QUICK)
+    def sbx_cases(parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--sbx-cases", nargs="*", default=["two_door", "swimmer"])
+
+    return parse_args(__doc__, argv, FULL, QUICK, cases=CASES, extra=sbx_cases)
 
 
 if __name__ == "__main__":

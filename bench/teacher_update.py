@@ -74,10 +74,7 @@ def measure(args: argparse.Namespace) -> list[Figure]:
 
 
 def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int)
-    parser.add_argument("--steps", type=int)
-    return parse_args(parser, argv, FULL, QUICK)
+    return parse_args(__doc__, argv, FULL, QUICK)
 
 
 if __name__ == "__main__":
