@@ -1,7 +1,9 @@
+import csv
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
@@ -26,13 +28,69 @@ TINY = [
 torch.set_num_threads(1)
 
 
+def compose_overrides(*overrides: str) -> DictConfig:
+    """The app's config composed with ``overrides``, as ``python -m rmsprl`` would."""
+    with initialize_config_dir(config_dir=str(CONF), version_base=None):
+        return compose("config", overrides=list(overrides))
+
+
 @pytest.fixture
 def compose_config():
-    def _compose(*overrides: str) -> DictConfig:
-        with initialize_config_dir(config_dir=str(CONF), version_base=None):
-            return compose("config", overrides=list(overrides))
+    return compose_overrides
 
-    return _compose
+
+def two_door_teacher(cls, **arguments):
+    """A ``cls`` teacher on the two-door case's context space (in float64) and mapping F, with
+    seed 0; ``arguments`` are its hyperparameters, and may replace those."""
+    import gymnasium as gym
+
+    from rmsprl.envs.two_door import TWO_DOOR_MAPPING
+
+    space = gym.spaces.Box(-4.0, 4.0, (2,), np.float64)
+    return cls(**{"context_space": space, "mapping": TWO_DOOR_MAPPING, "seed": 0, **arguments})
+
+
+def resumable(iterations: int) -> list[str]:
+    """TINY with ``iterations`` iterations of 203 steps. 203 is not a multiple of SAC's
+    train_freq (5), like the paper's 16384: iteration boundaries fall inside SB3 rollouts."""
+    return [o for o in TINY if not o.startswith("runner.")] + [
+        "runner.n_step=203",
+        f"runner.iterations={iterations}",
+        "runner.eval_every=2",
+        "runner.progress_bar=false",
+    ]
+
+
+def metrics_rows(run_dir: Path) -> list[dict]:
+    """``run_dir``'s metrics.csv rows, without the wall-clock columns (never the same twice)."""
+    from rmsprl.runner import TIMING_COLUMNS
+
+    with (run_dir / "metrics.csv").open() as f:
+        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]
+
+
+def interrupt_after(runner, iteration: int, fault=KeyboardInterrupt) -> None:
+    """Make ``runner`` raise ``fault`` right after iteration ``iteration``'s row is written."""
+    end_iteration = runner.end_iteration
+
+    def wrapped(steps):
+        end_iteration(steps)
+        if runner.iteration == iteration:
+            raise fault
+
+    runner.end_iteration = wrapped
+
+
+def resumed_after_interruption(overrides: list[str], run_dir: Path, iteration: int) -> list[dict]:
+    """Run the app's config with ``overrides`` on ``run_dir``, interrupt it after iteration
+    ``iteration``'s row, start it again; returns the resumed run's rows."""
+    from rmsprl.__main__ import build_runner
+
+    runner = build_runner(compose_overrides(*overrides), run_dir)
+    interrupt_after(runner, iteration)
+    with pytest.raises(KeyboardInterrupt):
+        runner.run()
+    return build_runner(compose_overrides(*overrides), run_dir).run()
 
 
 def run_app(*overrides: str, run_dir: Path) -> subprocess.CompletedProcess:
@@ -44,3 +102,12 @@ def run_app(*overrides: str, run_dir: Path) -> subprocess.CompletedProcess:
         text=True,
         timeout=300,
     )
+
+
+def teleport(env, x: float, initial_pose: bool = False) -> None:
+    """Put a MuJoCo env's body at rest with its torso at ``x``: in its shape as it is, or in
+    its initial pose."""
+    inner = env.unwrapped.inner
+    qpos = (inner.init_qpos if initial_pose else inner.data.qpos).copy()
+    qpos[0] = x
+    inner.set_state(qpos, np.zeros(inner.model.nv))

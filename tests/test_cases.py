@@ -6,7 +6,17 @@ import pytest
 import torch
 from hydra.utils import instantiate
 
-# The supplement's Tables 1–3 and B.1, written out independently of conf/.
+# The supplement's Tables 1–3 and B.1, written out independently of conf/. Cases 2 and 3 (the
+# MuJoCo envs) share all but Table 1's numbers, the distributions and the iterations.
+MUJOCO = dict(
+    zeta={"rm_sprl": 1.0, "intermediate_sprl": 4.0, "spdl": 4.0},
+    gamma=0.99,
+    goal_gan=(0.1, 100, 0.3),
+    alp_gmm=(0.3, 200, 1000),
+    sac=dict(buffer_size=500_000, batch_size=256, learning_starts=10_000, train_freq=8),
+    net=([256, 256], "torch.nn.ReLU"),
+    learning_rate=1e-3,
+)
 SUPPLEMENT = {
     "two_door": dict(
         epsilon=0.05,
@@ -24,33 +34,21 @@ SUPPLEMENT = {
         iterations=350,
     ),
     "swimmer": dict(
+        MUJOCO,
+        initial=([0, 1], [0.1, 0.1]),
+        target=([-0.6, 1.6], [1.6e-7, 1.6e-7]),
         epsilon=0.1,
         k_offset=10,
         k_alpha=5,
-        zeta={"rm_sprl": 1.0, "intermediate_sprl": 4.0, "spdl": 4.0},
-        gamma=0.99,
-        initial=([0, 1], [0.1, 0.1]),
-        target=([-0.6, 1.6], [1.6e-7, 1.6e-7]),
-        goal_gan=(0.1, 100, 0.3),
-        alp_gmm=(0.3, 200, 1000),
-        sac=dict(buffer_size=500_000, batch_size=256, learning_starts=10_000, train_freq=8),
-        net=([256, 256], "torch.nn.ReLU"),
-        learning_rate=1e-3,
         iterations=200,
     ),
     "halfcheetah": dict(
+        MUJOCO,
+        initial=([1, 4, 7], [0.25, 0.25, 0.25]),
+        target=([4, 7, 10], [1.6e-7, 1.6e-7, 1.6e-7]),
         epsilon=0.05,
         k_offset=80,
         k_alpha=0,
-        zeta={"rm_sprl": 1.0, "intermediate_sprl": 4.0, "spdl": 4.0},
-        gamma=0.99,
-        initial=([1, 4, 7], [0.25, 0.25, 0.25]),
-        target=([4, 7, 10], [1.6e-7, 1.6e-7, 1.6e-7]),
-        goal_gan=(0.1, 100, 0.3),
-        alp_gmm=(0.3, 200, 1000),
-        sac=dict(buffer_size=500_000, batch_size=256, learning_starts=10_000, train_freq=8),
-        net=([256, 256], "torch.nn.ReLU"),
-        learning_rate=1e-3,
         iterations=250,
     ),
 }

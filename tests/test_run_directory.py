@@ -2,7 +2,6 @@
 named points, by strace; damaged, truncated and swapped files) end in a whole run or a visibly
 unfinished one, and a refused start leaves the directory exactly as it was."""
 
-import csv
 import json
 import os
 import shutil
@@ -12,28 +11,16 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import CONF, TINY
+from conftest import REPO, compose_overrides, interrupt_after, metrics_rows, resumable
 
 from rmsprl.__main__ import build_runner
 from rmsprl.run_files import FAILED, FINISHED, read_metrics, run_status
-from rmsprl.runner import TIMING_COLUMNS
 
-REPO = CONF.parent
 STRACE = shutil.which("strace")
 NO_STRACE = "the fault-injection tests need strace (apt-get install strace, as .ci/run does)"
-# Three iterations of 203 steps (not a multiple of SAC's train_freq 5): checkpoints after
-# iterations 1 and 2, the final files after iteration 3.
-TRIAL = [o for o in TINY if not o.startswith("runner.")] + [
-    "runner.n_step=203",
-    "runner.iterations=3",
-    "runner.eval_every=2",
-    "runner.progress_bar=false",
-]
-
-
-def metrics_rows(run_dir: Path) -> list[dict]:
-    with (run_dir / "metrics.csv").open() as f:
-        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]
+# Three iterations of 203 steps: checkpoints after iterations 1 and 2, the final files after
+# iteration 3.
+TRIAL = resumable(3)
 
 
 def app(run_dir: Path, *overrides: str, prefix: tuple[str, ...] = (), env=None):
@@ -91,12 +78,8 @@ def assert_whole(run_dir: Path, reference: list[dict]) -> None:
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> list[dict]:
-    from hydra import compose, initialize_config_dir
-
-    with initialize_config_dir(config_dir=str(CONF), version_base=None):
-        cfg = compose("config", overrides=TRIAL)
     run_dir = tmp_path_factory.mktemp("reference")
-    build_runner(cfg, run_dir).run()
+    build_runner(compose_overrides(*TRIAL), run_dir).run()
     return metrics_rows(run_dir)
 
 
@@ -112,20 +95,9 @@ def finished_run(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def interrupted_run(tmp_path_factory) -> Path:
     """A run stopped after iteration 3's row, before its final files: checkpoints 1 and 2."""
-    from hydra import compose, initialize_config_dir
-
-    with initialize_config_dir(config_dir=str(CONF), version_base=None):
-        cfg = compose("config", overrides=TRIAL)
     run_dir = tmp_path_factory.mktemp("interrupted") / "run"
-    runner = build_runner(cfg, run_dir)
-    end_iteration = runner.end_iteration
-
-    def stop_after_the_last_row(steps):
-        end_iteration(steps)
-        if runner.iteration == 3:
-            raise KeyboardInterrupt
-
-    runner.end_iteration = stop_after_the_last_row
+    runner = build_runner(compose_overrides(*TRIAL), run_dir)
+    interrupt_after(runner, 3)
     with pytest.raises(KeyboardInterrupt):
         runner.run()
     assert sorted(p.name for p in (run_dir / "checkpoints").iterdir()) == [
@@ -133,6 +105,28 @@ def interrupted_run(tmp_path_factory) -> Path:
         "iteration_000002",
     ]
     return run_dir
+
+
+def rerun_is_whole(run_dir: Path, reference: list[dict], *said: str) -> None:
+    """The next start on ``run_dir`` succeeds, says each of ``said`` and leaves the whole run."""
+    again = app(run_dir)
+    assert again.returncode == 0, again.stderr[-2000:]
+    for words in said:
+        assert words in again.stdout
+    assert_whole(run_dir, reference)
+
+
+def refused_in_one_line(run_dir: Path) -> str:
+    """The next start on ``run_dir`` is refused (exit 2) in one "cannot resume" line, without a
+    traceback, and leaves the directory exactly as it was; returns the line."""
+    before = snapshot(run_dir)
+    result = app(run_dir)
+    output = result.stdout + result.stderr
+    assert result.returncode == 2, output[-2000:]
+    assert "Traceback" not in output
+    [line] = [line for line in output.splitlines() if "cannot resume" in line]
+    assert snapshot(run_dir) == before
+    return line
 
 
 def copy_of(run_dir: Path, tmp_path: Path) -> Path:
@@ -167,10 +161,7 @@ def test_a_fault_while_a_final_file_is_written_resumes_to_the_whole_run(
         assert f"cannot write {run_dir / name} (No space left on device)" in first.stdout
         assert "rerun the same command to resume" in first.stdout
     assert run_status(run_dir, read_metrics(run_dir / "metrics.csv"))[0] != FINISHED
-    again = app(run_dir)
-    assert again.returncode == 0, again.stderr[-2000:]
-    assert "resuming from" in again.stdout
-    assert_whole(run_dir, reference)
+    rerun_is_whole(run_dir, reference, "resuming from")
 
 
 def test_a_kill_during_the_final_cleanup_is_finished_and_tidied_by_the_next_start(
@@ -183,10 +174,7 @@ def test_a_kill_during_the_final_cleanup_is_finished_and_tidied_by_the_next_star
     )
     assert first.returncode == -signal.SIGKILL, first.stderr[-2000:]
     assert (run_dir / "checkpoints").exists()
-    again = app(run_dir)
-    assert again.returncode == 0, again.stderr[-2000:]
-    assert "already holds this finished run" in again.stdout
-    assert_whole(run_dir, reference)
+    rerun_is_whole(run_dir, reference, "already holds this finished run")
 
 
 def test_a_kill_while_a_checkpoint_is_written_leaves_a_leftover_the_next_start_removes(
@@ -197,11 +185,7 @@ def test_a_kill_while_a_checkpoint_is_written_leaves_a_leftover_the_next_start_r
     first = app(run_dir, prefix=strace("write", "signal=KILL", leftover / "state.pkl"))
     assert first.returncode == -signal.SIGKILL, first.stderr[-2000:]
     assert (leftover / "learner.zip").exists()  # killed half-way through the checkpoint
-    again = app(run_dir)
-    assert again.returncode == 0, again.stderr[-2000:]
-    assert f"removed {leftover}" in again.stdout
-    assert "resuming from" in again.stdout and "iteration 1 of 3" in again.stdout
-    assert_whole(run_dir, reference)
+    rerun_is_whole(run_dir, reference, f"removed {leftover}", "resuming from", "iteration 1 of 3")
 
 
 def test_every_checkpoint_file_is_fsynced_before_the_rename_and_the_directory_after(tmp_path):
@@ -280,15 +264,9 @@ def test_a_finished_run_with_a_damaged_file_and_no_checkpoint_is_refused_and_kep
     else:
         policy = run_dir / "policy.zip"
         policy.write_bytes(os.urandom(policy.stat().st_size))
-    before = snapshot(run_dir)
-    result = app(run_dir)
-    output = result.stdout + result.stderr
-    assert result.returncode == 2, output[-2000:]
-    assert "Traceback" not in output
-    [line] = [line for line in output.splitlines() if "cannot resume" in line]
+    line = refused_in_one_line(run_dir)
     assert f"{run_dir}: the finished run's {problem}" in line
     assert "no checkpoint is left to recover from" in line
-    assert snapshot(run_dir) == before
     status, detail = run_status(run_dir, read_metrics(metrics))
     assert status == FAILED and detail.startswith(f"damaged: {problem}")
 
@@ -376,14 +354,7 @@ def test_a_damaged_checkpoint_is_refused_in_one_line_before_it_is_loaded(
     else:
         data = (newest / file).read_bytes()
         (newest / file).write_bytes(data[: len(data) // 2])
-    before = snapshot(run_dir)
-    result = app(run_dir)
-    output = result.stdout + result.stderr
-    assert result.returncode == 2, output[-2000:]
-    assert "Traceback" not in output
-    [line] = [line for line in output.splitlines() if "cannot resume" in line]
-    assert str(newest / file) in line
-    assert snapshot(run_dir) == before
+    assert str(newest / file) in refused_in_one_line(run_dir)
     # Deleting the damaged checkpoint, as the line says, resumes from the one before.
     shutil.rmtree(newest)
     result = app(run_dir)

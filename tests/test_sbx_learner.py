@@ -4,34 +4,19 @@ Needs the ``sbx`` extra, which ``make test`` installs (``EXTRAS=dev,sbx``); with
 tests fail to import rather than pass unseen.
 """
 
-import csv
-from pathlib import Path
-
 import flax.linen as nn
 import pytest
-from conftest import CONF, TINY, run_app
+from conftest import TINY, metrics_rows, resumable, resumed_after_interruption, run_app
 
 from rmsprl.__main__ import build_runner
 from rmsprl.errors import ConfigError
 from rmsprl.run_files import FINISHED, run_status
-from rmsprl.runner import TIMING_COLUMNS
 from rmsprl.sbx_sac import SAC, flax_activation
 
-REPO = CONF.parent
 SBX = ["learner=sbx_sac"]
 # As in test_resume.py: iteration boundaries fall inside rollouts (203 is no multiple of the
 # 5 * 8 steps between two training calls).
-RESUMABLE = [o for o in TINY if not o.startswith("runner.")] + [
-    "runner.n_step=203",
-    "runner.iterations=5",
-    "runner.eval_every=2",
-    "runner.progress_bar=false",
-]
-
-
-def read_metrics(run_dir: Path) -> list[dict]:
-    with (run_dir / "metrics.csv").open() as f:
-        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]
+RESUMABLE = resumable(5)
 
 
 def test_learner_has_the_case_settings_at_sb3s_update_to_data_ratio(compose_config, tmp_path):
@@ -57,7 +42,7 @@ def test_tiny_run_through_the_app(tmp_path):
     run_dir = tmp_path / "run"
     result = run_app(*SBX, *TINY, run_dir=run_dir)
     assert result.returncode == 0, result.stderr
-    rows = read_metrics(run_dir)
+    rows = metrics_rows(run_dir)
     assert [int(r["env_steps"]) for r in rows] == [200, 400, 600]
     assert rows[1]["eval_success"] != "" and rows[2]["eval_return"] != ""
     policy = SAC.load(run_dir / "policy.zip")
@@ -69,24 +54,13 @@ def test_tiny_run_through_the_app(tmp_path):
     assert run_status(run_dir, None) == (FINISHED, "")
 
 
-def test_interrupted_run_resumes_to_the_same_rows_and_values(compose_config, tmp_path):
+def test_interrupted_sbx_run_resumes_to_the_same_rows_and_values(compose_config, tmp_path):
     """Same seed, same metrics; and a run resumed from a checkpoint ends as one never stopped."""
     build_runner(compose_config(*SBX, *RESUMABLE), tmp_path / "reference").run()
-    runner = build_runner(compose_config(*SBX, *RESUMABLE), tmp_path / "run")
-    end_iteration = runner.end_iteration
-
-    def interrupted(steps: int) -> None:
-        end_iteration(steps)
-        if runner.iteration == 3:
-            raise KeyboardInterrupt
-
-    runner.end_iteration = interrupted
-    with pytest.raises(KeyboardInterrupt):
-        runner.run()
-    rows = build_runner(compose_config(*SBX, *RESUMABLE), tmp_path / "run").run()
+    rows = resumed_after_interruption([*SBX, *RESUMABLE], tmp_path / "run", 3)
     assert [r["iteration"] for r in rows] == [1, 2, 3, 4, 5]
-    reference = read_metrics(tmp_path / "reference")
-    assert read_metrics(tmp_path / "run") == reference
+    reference = metrics_rows(tmp_path / "reference")
+    assert metrics_rows(tmp_path / "run") == reference
     assert {r["eval_return"] for r in reference} != {""}
 
 

@@ -6,15 +6,14 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from conftest import two_door_teacher
 
 from rmsprl.distributions import GaussianContextDistribution
 from rmsprl.envs.two_door import TWO_DOOR_MACHINE, TWO_DOOR_MAPPING
 from rmsprl.episodes import Episode, EpisodeBatch
-from rmsprl.errors import ConfigError
 from rmsprl.reward_machines import ContextMapping
 from rmsprl.teachers import SelfPacedTeacher, self_paced
 
-SPACE = gym.spaces.Box(-4.0, 4.0, (2,), np.float64)
 TRANSITIONS = TWO_DOOR_MACHINE.rm_transitions
 
 
@@ -34,12 +33,8 @@ def make_teacher(**overrides) -> SelfPacedTeacher:
             "method": "trust-constr",
             "options": {"gtol": 1e-4, "xtol": 1e-6, "maxiter": 300},
         },
-        context_space=SPACE,
-        mapping=TWO_DOOR_MAPPING,
-        seed=0,
     )
-    args.update(overrides)
-    return SelfPacedTeacher(**args)
+    return two_door_teacher(SelfPacedTeacher, **{**args, **overrides})
 
 
 def episodes_from(contexts: np.ndarray, transition_returns: np.ndarray) -> list[Episode]:
@@ -232,38 +227,6 @@ def test_std_floor_holds_while_far_from_a_narrow_target():
     for old, new, _ in history:
         if old.kl(narrow) > 10.0:
             assert np.all(new.std >= 0.3 - 1e-9)
-
-
-def test_state_dict_round_trip_continues_identically():
-    a = make_teacher()
-    run_synthetic(a, lambda c: (np.ones(len(c)), (3, 4)), updates=2, n=30)
-    b = make_teacher(seed=123)
-    b.load_state_dict(a.state_dict())
-    assert b.distribution == a.distribution and b.n_updates == a.n_updates
-    np.testing.assert_array_equal([a.sample() for _ in range(5)], [b.sample() for _ in range(5)])
-
-
-@pytest.mark.parametrize(
-    ("overrides", "field"),
-    [
-        ({"epsilon": 0.0}, "epsilon"),
-        ({"zeta": -1.0}, "zeta"),
-        ({"sigma_lb": [0.1]}, "sigma_lb"),
-        ({"k_alpha": 1.5}, "k_alpha"),
-        ({"estimator": "magic"}, "estimator"),
-        (
-            {"target": GaussianContextDistribution.from_covariance([5.0, 0.0], np.eye(2))},
-            "target.mean",
-        ),
-        (
-            {"initial": GaussianContextDistribution.from_covariance([0.0], np.eye(1))},
-            "initial",
-        ),
-    ],
-)
-def test_bad_values_name_their_field(overrides, field):
-    with pytest.raises(ConfigError, match=f"^{field}: "):
-        make_teacher(**overrides)
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])

@@ -11,7 +11,6 @@ from test_self_paced import TRANSITIONS, episodes_from, make_teacher, run_synthe
 
 from rmsprl.distributions import GaussianContextDistribution
 from rmsprl.episodes import EpisodeBatch
-from rmsprl.errors import ConfigError
 
 PUBLISHED_ALPHA = dict(alpha_discount=False, alpha_max=1e5, alpha_offset="at_k_alpha")
 
@@ -110,22 +109,6 @@ def test_the_trust_region_bounds_the_kl_in_its_direction(direction):
         kl = new.kl(old) if direction == "new_old" else old.kl(new)
         assert report["update_ok"] == 1.0 and kl <= 0.2 + 1e-12
         assert kl > 0.1  # the target pulls it to the edge
-
-
-@pytest.mark.parametrize(
-    ("option", "value"),
-    [
-        ("alpha_performance", "square"),
-        ("alpha_offset", "never"),
-        ("trust_region_kl", "both"),
-        ("warmup_episodes", "some"),
-        ("importance_weights", "uniform"),
-        ("alpha_max", 0.0),
-    ],
-)
-def test_bad_option_values_name_their_field(option, value):
-    with pytest.raises(ConfigError, match=f"^{option}: "):
-        make_teacher(**{option: value})
 
 
 def test_untruncated_weights_are_the_gaussian_ratios():

@@ -1,12 +1,14 @@
-"""The two-door grid of Case 1: geometry, labels, reward machine, registration, rendering."""
+"""The two-door grid of Case 1: geometry, moves, labels, reward machine, its picture.
+
+What every env promises (checkers, rendering, observations, contexts, seeding, registration):
+test_env_contract.py.
+"""
 
 from __future__ import annotations
 
 import gymnasium
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env as gymnasium_check_env
-from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import rmsprl  # noqa: F401  (registers the ids)
 from rmsprl.envs import TWO_DOOR_ID
@@ -24,7 +26,6 @@ from rmsprl.envs.two_door import (
     make_two_door,
 )
 from rmsprl.errors import ConfigError
-from rmsprl.reward_machines import RewardMachineWrapper
 
 CONTEXTS = [(0.0, 0.0), (-2.0, 3.0), (-4.0, 4.0)]
 # The supplement's layout (equal action bins, the 5 × 5 box at (15..19, 20..24)), which most
@@ -300,34 +301,6 @@ def test_published_box_is_six_by_six_at_columns_10_to_15_rows_15_to_20() -> None
     assert TwoDoorEnv().layout == TwoDoorEnv(**PUBLISHED).layout  # the env's default
 
 
-@pytest.mark.parametrize("layout", sorted(LAYOUTS))
-def test_labelling_function_is_pure(layout: str) -> None:
-    arguments = ((20, 31), 0, (20, 30), np.array([0.0, 0.0]))
-    label = TwoDoorEnv(**LAYOUTS[layout]).label
-    first = label(*arguments)
-    env = TwoDoorEnv(**LAYOUTS[layout])
-    env.reset(seed=3, options={"context": (-4.0, -4.0)})
-    env.step(env.action_for("left"))
-    assert env.label(*arguments) == first == frozenset({"door1"})
-    assert label(*arguments) == first
-    assert label((0, 0), 3, (20, 30), np.array([0.0, 0.0])) == first
-    assert label(arguments[0], 0, (20, 30), np.array([-4.0, 0.0])) == {"wall"}
-    np.testing.assert_array_equal(arguments[3], [0.0, 0.0])
-    with pytest.raises(AttributeError):
-        env.layout.box_x = range(0, 1)
-
-
-def test_step_info_carries_the_labels_of_the_labelling_function() -> None:
-    env = TwoDoorEnv(**SUPPLEMENT)
-    env.reset(seed=0, options={"context": (0.0, 0.0)})
-    for _ in range(4):
-        *_, info = env.step(env.action_for("up"))
-        assert info["labels"] == frozenset()
-    observation, reward, terminated, truncated, info = env.step(env.action_for("up"))
-    assert info == {"labels": frozenset({"door1"})}
-    assert (reward, terminated, truncated) == (0.0, False, False)
-
-
 def test_observation_is_scaled_position_then_context() -> None:
     env = TwoDoorEnv(**SUPPLEMENT)
     observation, info = env.reset(seed=0, options={"context": (-2.0, 3.0)})
@@ -342,75 +315,11 @@ def test_observation_is_scaled_position_then_context() -> None:
     assert env.context.dtype == np.float64
 
 
-def test_product_observation_inserts_one_hot_rm_state() -> None:
-    env = make_two_door(product=True, **SUPPLEMENT)
-    assert env.observation_space.shape == (10,)
-    np.testing.assert_array_equal(env.observation_space.low, [-4, -4] + [0] * 6 + [-4, -4])
-    np.testing.assert_array_equal(env.observation_space.high, [4, 4] + [1] * 6 + [4, 4])
-    observation, info = env.reset(seed=0, options={"context": (1.0, -1.5)})
-    assert info == {"rm_state": 0, "success": False}
-    np.testing.assert_array_equal(observation[2:8], [1, 0, 0, 0, 0, 0])
-    np.testing.assert_array_equal(observation[-2:], [1.0, -1.5])
-    results = run(env, horizontal(20, door_column(1.0)) + ["up"] * 5)
-    observation = results[-1][0]
-    np.testing.assert_array_equal(observation[2:8], [0, 1, 0, 0, 0, 0])
-    np.testing.assert_allclose(observation[:2], [25 / 39 * 8 - 4, 30 / 39 * 8 - 4], 1e-6)
-    np.testing.assert_array_equal(observation[-2:], [1.0, -1.5])
-    assert observation in env.observation_space
-
-
-def test_plain_made_env_keeps_the_base_observation() -> None:
-    env = gymnasium.make(TWO_DOOR_ID, **SUPPLEMENT)
-    observation, _ = env.reset(seed=0, options={"context": (0.5, 0.5)})
-    assert observation.shape == (4,)
-    np.testing.assert_array_equal(observation[-2:], [0.5, 0.5])
-
-
-def test_context_is_drawn_from_the_seed_when_not_given() -> None:
+def test_context_action_and_observation_spaces() -> None:
     env = TwoDoorEnv(**SUPPLEMENT)
-    contexts = []
-    for seed in (0, 0, 1):
-        observation, _ = env.reset(seed=seed)
-        assert np.all(np.abs(env.context) <= 4.0)
-        np.testing.assert_array_equal(observation[-2:], env.context.astype(np.float32))
-        contexts.append(env.context.copy())
-    np.testing.assert_array_equal(contexts[0], contexts[1])
-    assert not np.array_equal(contexts[0], contexts[2])
-    env.reset(seed=0, options={})
-    np.testing.assert_array_equal(env.context, contexts[0])
-
-
-@pytest.mark.parametrize(
-    "context",
-    [(0.0, 0.0, 0.0), (1.0,), [[0.0, 0.0]], (np.nan, 0.0), (0.0, np.inf), (4.5, 0.0), (0, -4.01)],
-)
-def test_bad_context_raises(context: object) -> None:
-    env = TwoDoorEnv(**SUPPLEMENT)
-    with pytest.raises(ValueError, match=r"^options\['context'\]: got .*; allowed: shape \(2,\)"):
-        env.reset(seed=0, options={"context": context})
-
-
-def test_non_numeric_context_raises() -> None:
-    with pytest.raises(ValueError, match=r"^options\['context'\]: got 'left'; allowed"):
-        TwoDoorEnv(**SUPPLEMENT).reset(options={"context": "left"})
-
-
-def test_env_exposes_machine_mapping_and_spaces() -> None:
-    env = TwoDoorEnv(**SUPPLEMENT)
-    assert env.reward_machine is TWO_DOOR_MACHINE
-    assert env.context_mapping is TWO_DOOR_MAPPING
     assert env.context_space == gymnasium.spaces.Box(-4, 4, (2,), np.float32)
     assert env.action_space == gymnasium.spaces.Box(-1, 1, (1,), np.float32)
     assert env.observation_space == gymnasium.spaces.Box(-4, 4, (4,), np.float32)
-    wrapped = gymnasium.make(TWO_DOOR_ID, product=True)
-    assert wrapped.unwrapped.reward_machine is TWO_DOOR_MACHINE
-    layers = []
-    while isinstance(wrapped, gymnasium.Wrapper):
-        layers.append(wrapped)
-        wrapped = wrapped.env
-    rm_layers = [layer for layer in layers if isinstance(layer, RewardMachineWrapper)]
-    assert len(rm_layers) == 1
-    assert rm_layers[0].product is True and rm_layers[0].machine is TWO_DOOR_MACHINE
 
 
 def test_two_door_machine() -> None:
@@ -434,26 +343,12 @@ def test_two_door_mapping_is_the_supplements_f() -> None:
     assert TWO_DOOR_MAPPING.context_dim == 2
 
 
-@pytest.mark.filterwarnings("ignore::UserWarning")
-@pytest.mark.parametrize("product", [False, True])
-def test_gymnasium_env_checker(product: bool) -> None:
-    env = gymnasium.make(TWO_DOOR_ID, product=product)
-    gymnasium_check_env(env.unwrapped)
-    gymnasium_check_env(env)
-
-
-@pytest.mark.filterwarnings("ignore::UserWarning")
-@pytest.mark.parametrize("product", [False, True])
-def test_stable_baselines3_env_checker(product: bool) -> None:
-    sb3_check_env(gymnasium.make(TWO_DOOR_ID, product=product))
-
-
 def cell_pixel(frame: np.ndarray, x: int, y: int) -> tuple[int, ...]:
     centre = CELL_PIXELS // 2
     return tuple(frame[y * CELL_PIXELS + centre, x * CELL_PIXELS + centre])
 
 
-def test_rgb_array_render() -> None:
+def test_the_frame_draws_each_cell_in_its_colour() -> None:
     env = gymnasium.make(TWO_DOOR_ID, render_mode="rgb_array", **SUPPLEMENT)
     env.reset(seed=0, options={"context": (-2.0, 3.0)})
     run(env, ["up", "up", "left"])
@@ -473,25 +368,3 @@ def test_rgb_array_render() -> None:
     run(env, ["right"])
     assert cell_pixel(env.render(), 20, 33) == COLOURS["agent"]
     assert cell_pixel(env.render(), 19, 33) == COLOURS["floor"]
-
-
-def test_render_without_mode_returns_none() -> None:
-    env = TwoDoorEnv(**SUPPLEMENT)
-    env.reset(seed=0)
-    with pytest.warns(UserWarning, match="render_mode"):
-        assert env.render() is None
-
-
-def test_unknown_render_mode_is_rejected() -> None:
-    with pytest.raises(ValueError, match=r"^render_mode: got 'human'"):
-        TwoDoorEnv(render_mode="human")
-
-
-def test_registration_survives_reimport() -> None:
-    import importlib
-
-    import rmsprl.envs
-
-    importlib.reload(rmsprl.envs)
-    assert gymnasium.spec(TWO_DOOR_ID).max_episode_steps == 4800
-    assert gymnasium.spec(TWO_DOOR_ID).entry_point == "rmsprl.envs.two_door:make_two_door"
