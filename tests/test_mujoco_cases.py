@@ -6,7 +6,7 @@ import pytest
 from conftest import CONF, TINY
 
 from rmsprl.__main__ import build_runner
-from rmsprl.runner import metric_columns
+from rmsprl.run_files import metric_columns
 
 TEACHERS = sorted(p.stem for p in (CONF / "teacher").glob("*.yaml"))
 CASES = {"swimmer": 2, "halfcheetah": 3}

@@ -10,45 +10,21 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import CONF, TINY
+from conftest import CONF, TINY, interrupt_after, metrics_rows, resumable
 
 from rmsprl.__main__ import build_runner
 from rmsprl.checkpoint import latest_checkpoint, read_checkpoint
 from rmsprl.errors import RunError
-from rmsprl.run_files import TIMING_COLUMNS
 
 REPO = CONF.parent
-# 203 is not a multiple of SAC's train_freq (5), like the paper's 16384: iteration
-# boundaries fall inside SB3 rollouts.
-RESUMABLE = [o for o in TINY if not o.startswith("runner.")] + [
-    "runner.n_step=203",
-    "runner.iterations=6",
-    "runner.eval_every=2",
-    "runner.progress_bar=false",
-]
-
-
-def read_metrics(run_dir: Path) -> list[dict]:
-    with (run_dir / "metrics.csv").open() as f:
-        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]
+RESUMABLE = resumable(6)
 
 
 @pytest.fixture
 def reference(compose_config, tmp_path_factory) -> list[dict]:
     run_dir = tmp_path_factory.mktemp("reference")
     build_runner(compose_config(*RESUMABLE), run_dir).run()
-    return read_metrics(run_dir)
-
-
-def interrupt_after(iteration: int, fault=KeyboardInterrupt):
-    """A row writer that raises ``fault`` right after iteration ``iteration``'s row is written
-    (``runner.run(writers=[...])``), before its checkpoint."""
-
-    def interrupt(row):
-        if row["iteration"] == iteration:
-            raise fault
-
-    return [interrupt]
+    return metrics_rows(run_dir)
 
 
 def test_interrupted_run_resumes_to_the_same_rows_and_values(compose_config, tmp_path, reference):
@@ -61,7 +37,7 @@ def test_interrupted_run_resumes_to_the_same_rows_and_values(compose_config, tmp
     assert names == ["iteration_000002", "iteration_000003"]
     rows = build_runner(compose_config(*RESUMABLE), tmp_path).run()
     assert [r["iteration"] for r in rows] == [1, 2, 3, 4, 5, 6]
-    assert read_metrics(tmp_path) == reference
+    assert metrics_rows(tmp_path) == reference
     assert not (tmp_path / "checkpoints").exists()  # a finished run keeps its final files only
 
 
@@ -92,13 +68,13 @@ def test_killed_in_the_middle_of_an_iteration_then_resumed(tmp_path, reference, 
     assert latest_checkpoint(run_dir) is not None, "no checkpoint within the deadline"
     os.kill(proc.pid, signum)
     proc.wait()
-    assert len(read_metrics(run_dir)) < 6, "the run finished before it could be killed"
+    assert len(metrics_rows(run_dir)) < 6, "the run finished before it could be killed"
     resumed = subprocess.run(
         app(*RESUMABLE, run_dir=run_dir), cwd=REPO, capture_output=True, text=True
     )
     assert resumed.returncode == 0, resumed.stderr
     assert "resuming from" in resumed.stdout + resumed.stderr
-    assert read_metrics(run_dir) == reference
+    assert metrics_rows(run_dir) == reference
 
 
 def test_a_different_config_in_the_same_directory_is_refused(tmp_path):
@@ -197,7 +173,7 @@ def test_disk_fault_stops_clearly_and_keeps_the_last_checkpoint(
     run_dir = small_filesystem / "run"
     overrides = [*RESUMABLE, "case.sac.buffer_size=5000"]  # small checkpoints
     build_runner(compose_config(*overrides), tmp_path / "reference").run()
-    reference_buffer_5000 = read_metrics(tmp_path / "reference")
+    reference_buffer_5000 = metrics_rows(tmp_path / "reference")
     runner = build_runner(compose_config(*overrides), run_dir)
     # After iteration 3's row the disk fails: iteration 3's checkpoint cannot be written.
 
@@ -214,7 +190,7 @@ def test_disk_fault_stops_clearly_and_keeps_the_last_checkpoint(
     # Repair the disk; the same run resumes and ends as if nothing had happened.
     repair(small_filesystem)
     build_runner(compose_config(*overrides), run_dir).run()
-    assert read_metrics(run_dir) == reference_buffer_5000
+    assert metrics_rows(run_dir) == reference_buffer_5000
 
 
 def test_a_mujoco_run_resumes_mid_episode_to_the_same_values(compose_config, tmp_path):
@@ -230,7 +206,7 @@ def test_a_mujoco_run_resumes_mid_episode_to_the_same_values(compose_config, tmp
     with pytest.raises(KeyboardInterrupt):
         runner.run(writers=interrupt_after(3))
     build_runner(compose_config(*overrides), tmp_path / "run").run()
-    assert read_metrics(tmp_path / "run") == read_metrics(tmp_path / "reference")
+    assert metrics_rows(tmp_path / "run") == metrics_rows(tmp_path / "reference")
 
 
 def test_a_second_process_on_the_same_run_waits_for_the_first(tmp_path):
