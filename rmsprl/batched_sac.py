@@ -1,0 +1,739 @@
+"""SAC for the seeds of one setting in lockstep: one learner, ``n_seeds`` independent SACs.
+
+Every seed of a setting takes the same number of env steps per iteration, so the seeds can
+share each call: one jitted action call for all seeds' observations, one jitted, ``vmap``-ped
+training call for all seeds' networks. Nothing of the algorithm changes: each seed is one SAC
+on one env, with its own replay buffer, its own random stream and SB3's update-to-data ratio.
+Parameters, optimiser states and entropy coefficients are stacked over a leading seed axis.
+
+What follows SB3's SAC (``stable_baselines3/sac/sac.py``, ``sac/policies.py``,
+``common/buffers.py``), piece by piece:
+
+- **Networks** (``SACPolicy``): an actor MLP (``net_arch``, ``activation_fn`` after every
+  hidden layer) with linear mean and log-std heads, the log-std clipped to [-20, 2]
+  (``LOG_STD_MIN``/``LOG_STD_MAX``, as sbx clips it too); two critic MLPs on (obs, action)
+  (``n_critics=2``) and their target copies. Layers are initialised as torch's ``nn.Linear``
+  (uniform in ±1/sqrt(fan_in), weights and biases), SB3's SAC initialisation.
+- **Squashed Gaussian** (``SquashedDiagGaussianDistribution``): actions tanh(mean + std·ε),
+  log-probability the Gaussian's minus sum log(1 - tanh² + 1e-6); deterministic actions
+  tanh(mean). Actions live in [-1, 1] in the buffer and are rescaled to the env's bounds
+  (``scale_action``/``unscale_action``).
+- **Warm-up** (``OffPolicyAlgorithm._sample_action``): while a seed's step count is below
+  ``learning_starts`` its actions are uniform over the action space.
+- **Replay buffer** (``ReplayBuffer``): a ring of ``buffer_size`` transitions, minibatches drawn
+  uniformly with replacement from the filled part; a truncated step stores the final
+  observation as its next observation and ``done = terminated`` (``handle_timeout_termination``).
+- **Update** (``SAC.train``), per gradient step: the entropy-coefficient loss
+  -(log α · (log π + target_entropy)).mean() with α taken before its own step; the critic
+  target r + (1 - done) γ (min target-Q(s', a') - α log π(a'|s')); the critic loss
+  0.5 Σ_critics MSE; the actor loss (α log π - min Q(s, ã)).mean() with the updated critics;
+  then Polyak averaging of the targets with ``tau`` (0.005). Adam for all three, one learning
+  rate. ``ent_coef='auto'`` learns α from log α = log(1.0) (``'auto_0.1'`` from 0.1),
+  ``target_entropy='auto'`` is -dim(A); a float keeps α constant.
+- **Schedule** (``collect_rollouts``/``train_freq``): one gradient step per ``train_freq`` env
+  steps once past ``learning_starts`` (:meth:`SeedBatchedSAC.train_due`); :meth:`train` takes
+  ``gradient_steps`` (or any ``k``) steps in one call, a ``lax.fori_loop``.
+
+Each seed's random stream comes from its own seed alone (``PRNGKey(seed)``, split into an
+initialisation key and the action, training and evaluation keys), so seed 3 draws the same
+random numbers in a group of 10 as in a group of 5 or alone. With ``seed_axis="map"`` it also
+learns bit-identically in any group; with ``seed_axis="vmap"`` (the default, ≈25% faster
+training) XLA may round a batched reduction differently for another group width, so seed 3 in
+a group of 10 agrees with seed 3 in a group of 5 to float rounding only (``_over_seeds``).
+
+:meth:`state_dict` holds everything that changes (parameters, targets, optimiser states, α,
+buffers, positions, keys, step counters); a learner restored with :meth:`load_state_dict`
+continues bit-identically.
+
+XLA runs on one thread (as in :mod:`rmsprl.sbx_sac`): the flag is set here, before JAX is first
+imported, without importing sbx.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+import os
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+log = logging.getLogger(__name__)
+
+_XLA_FLAGS = {"--xla_cpu_multi_thread_eigen": "false"}
+
+
+def _set_xla_flags() -> None:
+    """Add the one-thread XLA flags to ``XLA_FLAGS``; warn if JAX was imported before."""
+    current = os.environ.get("XLA_FLAGS", "")
+    extra = [f"{k}={v}" for k, v in _XLA_FLAGS.items() if k not in current]
+    os.environ["XLA_FLAGS"] = " ".join([current, *extra]).strip()
+    if extra and "jax" in sys.modules:
+        log.warning("JAX was imported before rmsprl.batched_sac: XLA may use more than one thread")
+
+
+_set_xla_flags()
+
+import numpy as np  # noqa: E402
+from gymnasium import spaces  # noqa: E402
+
+from rmsprl.errors import ConfigError, require  # noqa: E402
+
+try:
+    import flax.linen as nn
+    import jax
+    import jax.numpy as jnp
+    import optax
+except ImportError as err:
+    raise ConfigError(
+        "_target_", f"rmsprl.batched_sac needs the sbx extra ({err}); pip install -e '.[sbx]'"
+    ) from None
+
+LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # SB3's sac/policies.py
+SQUASH_EPS = 1e-6  # SB3's SquashedDiagGaussianDistribution epsilon
+
+_ACTIVATIONS: dict[str, Callable[[jax.Array], jax.Array]] = {
+    "relu": nn.relu,
+    "tanh": nn.tanh,
+    "elu": nn.elu,
+    "gelu": partial(nn.gelu, approximate=False),  # torch's GELU is the exact one
+    "silu": nn.silu,
+    "leakyrelu": nn.leaky_relu,  # both slope 0.01
+    "leaky_relu": nn.leaky_relu,
+    "sigmoid": nn.sigmoid,
+    "softplus": nn.softplus,
+}
+
+
+def activation(value: Any) -> Callable[[jax.Array], jax.Array]:
+    """The flax function for ``value``: a torch class (``torch.nn.Tanh``), its dotted name, a
+    short name (``tanh``) or a JAX callable, taken as it is."""
+    if isinstance(value, str):
+        name = value.rsplit(".", 1)[-1].lower()
+    elif isinstance(value, type):
+        name = value.__name__.lower()
+    elif callable(value):
+        return value
+    else:
+        name = repr(value)
+    if name not in _ACTIVATIONS:
+        raise ConfigError(
+            "activation_fn", f"no flax activation for {value!r}; known: {sorted(_ACTIVATIONS)}"
+        )
+    return _ACTIVATIONS[name]
+
+
+def _torch_uniform(fan_in: int) -> Callable[..., jax.Array]:
+    """torch's ``nn.Linear`` initialisation: uniform in ±1/sqrt(fan_in)."""
+    bound = 1.0 / math.sqrt(fan_in)
+
+    def init(key: jax.Array, shape: Sequence[int], dtype: Any = jnp.float32) -> jax.Array:
+        return jax.random.uniform(key, shape, dtype, -bound, bound)
+
+    return init
+
+
+class _Linear(nn.Module):
+    features: int
+
+    @nn.compact
+    def __call__(self, x: jax.Array) -> jax.Array:
+        init = _torch_uniform(x.shape[-1])
+        return nn.Dense(self.features, kernel_init=init, bias_init=init)(x)
+
+
+class _Actor(nn.Module):
+    """SB3's SAC actor: the MLP, then the mean and the clipped log-std heads."""
+
+    net_arch: tuple[int, ...]
+    action_dim: int
+    activation_fn: Callable[[jax.Array], jax.Array]
+
+    @nn.compact
+    def __call__(self, obs: jax.Array) -> tuple[jax.Array, jax.Array]:
+        x = obs
+        for width in self.net_arch:
+            x = self.activation_fn(_Linear(width)(x))
+        mean = _Linear(self.action_dim)(x)
+        # ALGO LOGIC: log-std clipped as SB3 (clamp) and sbx (clip) do
+        log_std = jnp.clip(_Linear(self.action_dim)(x), LOG_STD_MIN, LOG_STD_MAX)
+        return mean, log_std
+
+
+class _Critics(nn.Module):
+    """SB3's ``ContinuousCritic`` with ``n_critics=2``: Q-values of shape [2, batch, 1]."""
+
+    net_arch: tuple[int, ...]
+    activation_fn: Callable[[jax.Array], jax.Array]
+
+    @nn.compact
+    def __call__(self, obs: jax.Array, actions: jax.Array) -> jax.Array:
+        qs = []
+        for _ in range(2):
+            x = jnp.concatenate([obs, actions], axis=-1)
+            for width in self.net_arch:
+                x = self.activation_fn(_Linear(width)(x))
+            qs.append(_Linear(1)(x))
+        return jnp.stack(qs)
+
+
+def _squashed_sample(
+    mean: jax.Array, log_std: jax.Array, key: jax.Array
+) -> tuple[jax.Array, jax.Array]:
+    """An action in [-1, 1] and its log-probability (SB3's ``action_log_prob``)."""
+    std = jnp.exp(log_std)
+    # ALGO LOGIC: reparameterised Gaussian sample, squashed by tanh
+    gaussian = mean + std * jax.random.normal(key, mean.shape, mean.dtype)
+    action = jnp.tanh(gaussian)
+    log_prob = -0.5 * ((gaussian - mean) / std) ** 2 - log_std - 0.5 * jnp.log(2 * jnp.pi)
+    # ALGO LOGIC: tanh correction, SB3's epsilon
+    log_prob = log_prob.sum(-1) - jnp.log(1 - action**2 + SQUASH_EPS).sum(-1)
+    return action, log_prob
+
+
+def _positive_int(value: Any, field: str, minimum: int = 1) -> int:
+    ok = isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= minimum
+    require(ok, field, f"must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _net_arch(value: Any) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """(actor, critic) layer widths from a list (both) or SB3's ``{"pi": ..., "qf": ...}``."""
+    if isinstance(value, dict) or hasattr(value, "keys"):
+        require(set(value.keys()) == {"pi", "qf"}, "net_arch", f"needs pi and qf, got {value!r}")
+        pi, qf = value["pi"], value["qf"]
+    else:
+        pi = qf = value
+    out = []
+    for widths in (pi, qf):
+        require(
+            isinstance(widths, Sequence | np.ndarray) and not isinstance(widths, str),
+            "net_arch",
+            f"must be a list of layer widths, got {value!r}",
+        )
+        out.append(tuple(_positive_int(w, "net_arch") for w in widths))
+    return out[0], out[1]
+
+
+@dataclass(frozen=True)
+class _Spec:
+    """What the jitted functions depend on (hashable: their cache key)."""
+
+    obs_dim: int
+    act_dim: int
+    pi_arch: tuple[int, ...]
+    qf_arch: tuple[int, ...]
+    activation_fn: Callable[[jax.Array], jax.Array]
+    low: tuple[float, ...]
+    high: tuple[float, ...]
+    gamma: float
+    tau: float
+    target_entropy: float
+    learn_alpha: bool
+    log_alpha0: float
+    learning_rate: float
+    seed_axis: str
+
+
+def _over_seeds(f: Callable[..., Any], seed_axis: str) -> Callable[..., Any]:
+    """``f`` applied to each seed's slice of its arguments (leading axis), in one XLA program.
+
+    ``"vmap"``: ``jax.vmap(f)``, the seeds' operations batched; a group of one runs as two (its
+    copy dropped), as XLA compiles a batch of one as unbatched operations. XLA may still order a
+    float reduction differently for another group width, so a seed agrees with itself in a
+    group of another size to rounding (≈1e-8 after the first updates), not bit for bit.
+    ``"map"``: ``jax.lax.map(f)``, one compiled body run seed after seed, the same whatever the
+    group's width: a seed is bit-identical alone and in any group (training ≈25% slower).
+    """
+    if seed_axis == "map":
+        return lambda *args: jax.lax.map(lambda xs: f(*xs), args)
+    batched = jax.vmap(f)
+
+    def widened(*args: Any) -> Any:
+        if jax.tree.leaves(args)[0].shape[0] > 1:
+            return batched(*args)
+        twice = jax.tree.map(lambda x: jnp.concatenate([x, x]), args)
+        return jax.tree.map(lambda x: x[:1], batched(*twice))
+
+    return widened
+
+
+@functools.cache
+def _functions(spec: _Spec) -> SimpleNamespace:
+    """The jitted functions for one setting, shared by every learner with that setting (a
+    second learner, a restored one, compiles nothing again)."""
+    actor = _Actor(spec.pi_arch, spec.act_dim, spec.activation_fn)
+    critic = _Critics(spec.qf_arch, spec.activation_fn)
+    optimizer = optax.adam(spec.learning_rate)  # torch's Adam: eps 1e-8
+    obs_dim, act_dim = spec.obs_dim, spec.act_dim
+    low, high = jnp.asarray(spec.low), jnp.asarray(spec.high)
+    log_alpha0 = spec.log_alpha0
+    gamma, tau, target_entropy = spec.gamma, spec.tau, spec.target_entropy
+    learn_alpha = spec.learn_alpha
+
+    def unscale(a: jax.Array) -> jax.Array:  # SB3's unscale_action: [-1, 1] → [low, high]
+        return low + 0.5 * (a + 1.0) * (high - low)
+
+    def init_one(key: jax.Array) -> tuple[dict[str, Any], dict[str, jax.Array]]:
+        actor_key, critic_key, act_key, train_key, eval_key = jax.random.split(key, 5)
+        obs, act = jnp.zeros((1, obs_dim)), jnp.zeros((1, act_dim))
+        actor_params = actor.init(actor_key, obs)
+        critic_params = critic.init(critic_key, obs, act)
+        log_alpha = jnp.asarray(log_alpha0, jnp.float32)
+        state = {
+            "actor": actor_params,
+            "critic": critic_params,
+            "critic_target": jax.tree.map(jnp.copy, critic_params),
+            "log_ent_coef": log_alpha,
+            "actor_opt": optimizer.init(actor_params),
+            "critic_opt": optimizer.init(critic_params),
+            "ent_coef_opt": optimizer.init(log_alpha),
+        }
+        return state, {"act": act_key, "train": train_key, "eval": eval_key}
+
+    init = jax.jit(jax.vmap(init_one))
+
+    def act_one(params, key, obs, random, deterministic):
+        key, noise_key, uniform_key = jax.random.split(key, 3)
+        mean, log_std = actor.apply(params, obs[None])
+        if deterministic:
+            policy_action = jnp.tanh(mean)
+        else:
+            policy_action, _ = _squashed_sample(mean, log_std, noise_key)
+        # ALGO LOGIC: uniform random actions before learning_starts (SB3's _sample_action)
+        uniform = jax.random.uniform(uniform_key, (act_dim,), jnp.float32, -1.0, 1.0)
+        action = jnp.where(random, uniform, policy_action[0])
+        return unscale(action), key
+
+    @partial(jax.jit, static_argnames="deterministic")
+    def act(actor_params, keys, obs, random, deterministic):
+        return _over_seeds(partial(act_one, deterministic=deterministic), spec.seed_axis)(
+            actor_params, keys, obs, random
+        )
+
+    @partial(jax.jit, static_argnames="deterministic")
+    def predict(actor_params, i, key, obs, deterministic):
+        params = jax.tree.map(lambda x: x[i], actor_params)
+        mean, log_std = actor.apply(params, obs)
+        if deterministic:
+            return unscale(jnp.tanh(mean)), key
+        key, noise_key = jax.random.split(key)
+        action, _ = _squashed_sample(mean, log_std, noise_key)
+        return unscale(action), key
+
+    @partial(jax.jit, static_argnames=("n_steps", "batch_size"))
+    def sample_indices(keys, upper, n_steps, batch_size):
+        def one(key):
+            # ALGO LOGIC: uniform with replacement over the filled part (SB3's sample)
+            key, sample_key = jax.random.split(key)
+            return key, jax.random.randint(sample_key, (n_steps, batch_size), 0, upper)
+
+        return jax.vmap(one)(keys)
+
+    def gradient_step(state, key, batch):
+        obs, actions, rewards, next_obs, dones = batch
+        key, pi_key, next_key = jax.random.split(key, 3)
+
+        # ALGO LOGIC: entropy coefficient, α taken before its own update (SB3)
+        mean, log_std = actor.apply(state["actor"], obs)
+        _, log_prob = _squashed_sample(mean, log_std, pi_key)
+        alpha = jnp.exp(state["log_ent_coef"])
+        if learn_alpha:
+
+            def alpha_loss(log_alpha):
+                return -(log_alpha * jax.lax.stop_gradient(log_prob + target_entropy)).mean()
+
+            grad = jax.grad(alpha_loss)(state["log_ent_coef"])
+            updates, ent_opt = optimizer.update(grad, state["ent_coef_opt"])
+            log_alpha = optax.apply_updates(state["log_ent_coef"], updates)
+        else:
+            ent_opt, log_alpha = state["ent_coef_opt"], state["log_ent_coef"]
+
+        # ALGO LOGIC: soft Bellman target from the target critics, min over the two
+        next_mean, next_log_std = actor.apply(state["actor"], next_obs)
+        next_actions, next_log_prob = _squashed_sample(next_mean, next_log_std, next_key)
+        next_q = critic.apply(state["critic_target"], next_obs, next_actions).min(axis=0)
+        next_q = next_q[:, 0] - alpha * next_log_prob
+        target_q = jax.lax.stop_gradient(rewards + (1.0 - dones) * gamma * next_q)
+
+        # ALGO LOGIC: critic loss 0.5 * sum over critics of the MSE
+        def critic_loss(params):
+            q = critic.apply(params, obs, actions)[..., 0]
+            return 0.5 * ((q - target_q[None]) ** 2).mean(axis=1).sum()
+
+        q_loss, grads = jax.value_and_grad(critic_loss)(state["critic"])
+        updates, critic_opt = optimizer.update(grads, state["critic_opt"])
+        critic_params = optax.apply_updates(state["critic"], updates)
+
+        # ALGO LOGIC: actor loss with the updated critics, same sample as α's loss
+        def actor_loss(params):
+            m, s = actor.apply(params, obs)
+            pi, logp = _squashed_sample(m, s, pi_key)
+            q_pi = critic.apply(critic_params, obs, pi).min(axis=0)[:, 0]
+            return (alpha * logp - q_pi).mean()
+
+        pi_loss, grads = jax.value_and_grad(actor_loss)(state["actor"])
+        updates, actor_opt = optimizer.update(grads, state["actor_opt"])
+        actor_params = optax.apply_updates(state["actor"], updates)
+
+        # ALGO LOGIC: Polyak averaging of the target critics (target_update_interval=1)
+        target = optax.incremental_update(critic_params, state["critic_target"], tau)
+        new_state = {
+            "actor": actor_params,
+            "critic": critic_params,
+            "critic_target": target,
+            "log_ent_coef": log_alpha,
+            "actor_opt": actor_opt,
+            "critic_opt": critic_opt,
+            "ent_coef_opt": ent_opt,
+        }
+        return new_state, key, (pi_loss, q_loss, alpha)
+
+    def train_one(state, key, batches):
+        n_steps = batches[0].shape[0]
+
+        def body(i, carry):
+            state, key, _ = carry
+            batch = tuple(b[i] for b in batches)
+            return gradient_step(state, key, batch)
+
+        zero = jnp.zeros((), jnp.float32)
+        return jax.lax.fori_loop(0, n_steps, body, (state, key, (zero, zero, zero)))
+
+    train = jax.jit(_over_seeds(train_one, spec.seed_axis))
+    return SimpleNamespace(
+        actor=actor, init=init, act=act, predict=predict, sample_indices=sample_indices, train=train
+    )
+
+
+class SeedBatchedSAC:
+    """``n_seeds`` SACs (SB3's semantics) updated together; see the module docstring.
+
+    The caller steps one env per seed in lockstep: ``actions = act(obs)``, step every env,
+    ``store(obs, actions, rewards, next_obs, terminated, truncated)`` (``next_obs`` as
+    ``env.step`` returned it, before any reset), and ``train()`` whenever :meth:`train_due`.
+    All arrays have the seed axis first. The settings are SB3's SAC's (same names, same
+    defaults); ``gradient_steps`` is the number of updates per :meth:`train` call (sbx_sac's
+    ``updates_per_call``), which :meth:`train_due` schedules at SB3's update-to-data ratio.
+    Learners with equal settings share their compiled functions.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Box,
+        action_space: spaces.Box,
+        n_seeds: int,
+        seeds: Sequence[int],
+        *,
+        gamma: float = 0.99,
+        learning_rate: float = 3e-4,
+        buffer_size: int = 1_000_000,
+        batch_size: int = 256,
+        learning_starts: int = 100,
+        train_freq: int = 1,
+        gradient_steps: int = 1,
+        tau: float = 0.005,
+        ent_coef: str | float = "auto",
+        target_entropy: str | float = "auto",
+        net_arch: Sequence[int] | dict[str, Sequence[int]] = (256, 256),
+        activation_fn: Any = "relu",
+        seed_axis: str = "vmap",
+    ) -> None:
+        self.n_seeds = _positive_int(n_seeds, "n_seeds")
+        require(
+            seed_axis in ("vmap", "map"), "seed_axis", f"must be vmap or map, got {seed_axis!r}"
+        )
+        self.seed_axis = seed_axis
+        seeds = list(seeds) if isinstance(seeds, Sequence | np.ndarray) else [seeds]
+        require(
+            len(seeds) == self.n_seeds,
+            "seeds",
+            f"needs one seed per n_seeds ({self.n_seeds}), got {len(seeds)}",
+        )
+        self.seeds = tuple(_positive_int(s, "seeds", minimum=0) for s in seeds)
+        require(len(set(self.seeds)) == len(self.seeds), "seeds", f"repeat: {list(self.seeds)}")
+        require(
+            isinstance(observation_space, spaces.Box),
+            "observation_space",
+            f"must be a Box, got {observation_space!r}",
+        )
+        require(
+            isinstance(action_space, spaces.Box)
+            and np.all(np.isfinite(action_space.low))
+            and np.all(np.isfinite(action_space.high)),
+            "action_space",
+            f"must be a bounded Box, got {action_space!r}",
+        )
+        self.gamma = self._unit_float(gamma, "gamma", low_open=False)
+        self.tau = self._unit_float(tau, "tau", low_open=True)
+        require(
+            isinstance(learning_rate, int | float) and learning_rate > 0,
+            "learning_rate",
+            f"must be a number > 0, got {learning_rate!r}",
+        )
+        self.learning_rate = float(learning_rate)
+        self.buffer_size = _positive_int(buffer_size, "buffer_size")
+        self.batch_size = _positive_int(batch_size, "batch_size")
+        self.learning_starts = _positive_int(learning_starts, "learning_starts", minimum=0)
+        self.train_freq = _positive_int(train_freq, "train_freq")
+        self.gradient_steps = _positive_int(gradient_steps, "gradient_steps")
+        self.learn_ent_coef, ent_coef_init = self._ent_coef(ent_coef)
+        self.ent_coef = ent_coef
+        self.observation_space = observation_space
+        self.action_space = action_space
+        self.obs_dim = int(np.prod(observation_space.shape))
+        self.act_dim = int(np.prod(action_space.shape))
+        if target_entropy == "auto":
+            self.target_entropy = -float(self.act_dim)  # SB3: -prod(action_space.shape)
+        else:
+            require(
+                isinstance(target_entropy, int | float) and not isinstance(target_entropy, bool),
+                "target_entropy",
+                f"must be 'auto' or a number, got {target_entropy!r}",
+            )
+            self.target_entropy = float(target_entropy)
+        pi_arch, qf_arch = _net_arch(net_arch)
+        self.net_arch = net_arch
+        self.activation_fn = activation(activation_fn)
+        self._low = np.asarray(action_space.low, np.float32).reshape(-1)
+        self._high = np.asarray(action_space.high, np.float32).reshape(-1)
+
+        spec = _Spec(
+            self.obs_dim,
+            self.act_dim,
+            pi_arch,
+            qf_arch,
+            self.activation_fn,
+            tuple(float(x) for x in self._low),
+            tuple(float(x) for x in self._high),
+            self.gamma,
+            self.tau,
+            self.target_entropy,
+            self.learn_ent_coef,
+            float(np.log(ent_coef_init)),
+            self.learning_rate,
+            seed_axis,
+        )
+        self._fn = _functions(spec)
+
+        keys = jnp.stack([jax.random.PRNGKey(s) for s in self.seeds])
+        self._state, self._keys = self._fn.init(keys)
+        n, size = self.n_seeds, self.buffer_size
+        self.buffers = {
+            "observations": np.zeros((n, size, self.obs_dim), np.float32),
+            "actions": np.zeros((n, size, self.act_dim), np.float32),
+            "rewards": np.zeros((n, size), np.float32),
+            "next_observations": np.zeros((n, size, self.obs_dim), np.float32),
+            "dones": np.zeros((n, size), np.float32),
+        }
+        self.pos = 0
+        self.full = False
+        self.num_timesteps = np.zeros(n, np.int64)
+        self.n_updates = 0
+
+    # ----------------------------------------------------------------- settings
+
+    @staticmethod
+    def _unit_float(value: Any, field: str, low_open: bool) -> float:
+        ok = isinstance(value, int | float) and not isinstance(value, bool)
+        ok = ok and (0 < value <= 1 if low_open else 0 <= value <= 1)
+        require(ok, field, f"must be a number in {'(0' if low_open else '[0'}, 1], got {value!r}")
+        return float(value)
+
+    @staticmethod
+    def _ent_coef(value: Any) -> tuple[bool, float]:
+        """(learned?, initial α) for SB3's ``ent_coef``: 'auto', 'auto_<init>' or a float."""
+        if isinstance(value, str) and value.startswith("auto"):
+            init = 1.0
+            if "_" in value:
+                try:
+                    init = float(value.split("_", 1)[1])
+                except ValueError:
+                    init = -1.0
+            require(init > 0, "ent_coef", f"'auto_<init>' needs an init > 0, got {value!r}")
+            return True, init
+        ok = isinstance(value, int | float) and not isinstance(value, bool) and value > 0
+        require(ok, "ent_coef", f"must be 'auto', 'auto_<init>' or a number > 0, got {value!r}")
+        return False, float(value)
+
+    # ----------------------------------------------------------------- jitted functions
+
+    # ----------------------------------------------------------------- acting
+
+    def _random_mask(self) -> np.ndarray:
+        return self.num_timesteps < self.learning_starts
+
+    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
+        """One action per seed (``[n_seeds, *action_shape]``, in the env's bounds), uniform for
+        the seeds whose step count is below ``learning_starts``; one jitted call."""
+        obs = np.asarray(obs, np.float32).reshape(self.n_seeds, self.obs_dim)
+        actions, self._keys["act"] = self._fn.act(
+            self._state["actor"], self._keys["act"], obs, self._random_mask(), deterministic
+        )
+        return np.asarray(actions).reshape(self.n_seeds, *self.action_space.shape)
+
+    def predict_seed(
+        self, i: int, obs: np.ndarray, deterministic: bool = True
+    ) -> tuple[np.ndarray, None]:
+        """Seed ``i``'s policy on a batch of observations (SB3's ``predict``); the batch is
+        padded to a power of two so that shrinking evaluation batches compile few shapes."""
+        obs = np.asarray(obs, np.float32)
+        single = obs.shape == self.observation_space.shape
+        obs = obs.reshape(-1, self.obs_dim)
+        n = obs.shape[0]
+        padded = 1 << (n - 1).bit_length()
+        obs = np.concatenate([obs, np.repeat(obs[:1], padded - n, axis=0)])
+        key = self._keys["eval"][i]
+        actions, key = self._fn.predict(self._state["actor"], i, key, obs, deterministic)
+        if not deterministic:
+            self._keys["eval"] = self._keys["eval"].at[i].set(key)
+        actions = np.asarray(actions)[:n].reshape(n, *self.action_space.shape)
+        return (actions[0] if single else actions), None
+
+    def seed_view(self, i: int) -> SeedView:
+        """Seed ``i`` as an object with SB3's ``predict`` (what ``Evaluator.evaluate`` calls)."""
+        require(0 <= i < self.n_seeds, "i", f"must be in [0, {self.n_seeds}), got {i}")
+        return SeedView(self, i)
+
+    # ----------------------------------------------------------------- data
+
+    def store(
+        self,
+        obs: np.ndarray,
+        actions: np.ndarray,
+        rewards: np.ndarray,
+        next_obs: np.ndarray,
+        terminated: np.ndarray,
+        truncated: np.ndarray,
+    ) -> None:
+        """One transition per seed. ``next_obs`` is what ``env.step`` returned (for an episode
+        that ended, its final observation); ``done = terminated``, so a truncated episode is
+        bootstrapped (SB3's ``handle_timeout_termination``). Counts one env step per seed."""
+        del truncated  # only for SB3's signature: a time-out is not a terminal state
+        n, p, b = self.n_seeds, self.pos, self.buffers
+        actions = np.asarray(actions, np.float32).reshape(n, self.act_dim)
+        # ALGO LOGIC: actions stored in [-1, 1] (SB3's scale_action)
+        scaled = 2.0 * (actions - self._low) / (self._high - self._low) - 1.0
+        b["observations"][:, p] = np.asarray(obs, np.float32).reshape(n, self.obs_dim)
+        b["actions"][:, p] = np.clip(scaled, -1.0, 1.0)
+        b["rewards"][:, p] = np.asarray(rewards, np.float32).reshape(n)
+        b["next_observations"][:, p] = np.asarray(next_obs, np.float32).reshape(n, self.obs_dim)
+        b["dones"][:, p] = np.asarray(terminated, np.float32).reshape(n)
+        self.pos = (p + 1) % self.buffer_size
+        self.full = self.full or self.pos == 0
+        self.num_timesteps += 1
+
+    @property
+    def buffer_fill(self) -> int:
+        """Transitions held per seed."""
+        return self.buffer_size if self.full else self.pos
+
+    def train_due(self) -> bool:
+        """Whether to :meth:`train` after the step just stored: SB3's schedule, one gradient
+        step per ``train_freq`` steps once past ``learning_starts``, taken ``gradient_steps`` at
+        a time (every ``gradient_steps * train_freq`` steps). The seeds step in lockstep:
+        seed 0's count stands for all."""
+        t = int(self.num_timesteps[0])
+        return t > self.learning_starts and t % (self.train_freq * self.gradient_steps) == 0
+
+    # ----------------------------------------------------------------- training
+
+    def train(self, n_gradient_steps: int | None = None) -> dict[str, np.ndarray]:
+        """``n_gradient_steps`` (default ``gradient_steps``) SAC updates of every seed in one
+        jitted call, each seed on its own minibatches. Returns the last step's per-seed
+        ``actor_loss``, ``critic_loss`` and ``ent_coef``."""
+        k = self.gradient_steps if n_gradient_steps is None else n_gradient_steps
+        k = _positive_int(k, "n_gradient_steps")
+        require(self.buffer_fill > 0, "train", "needs at least one stored transition")
+        self._keys["train"], idx = self._fn.sample_indices(
+            self._keys["train"], self.buffer_fill, k, self.batch_size
+        )
+        idx = np.asarray(idx)
+        rows = np.arange(self.n_seeds)[:, None, None]
+        names = ("observations", "actions", "rewards", "next_observations", "dones")
+        batches = tuple(self.buffers[name][rows, idx] for name in names)
+        self._state, self._keys["train"], (pi_loss, q_loss, alpha) = self._fn.train(
+            self._state, self._keys["train"], batches
+        )
+        self.n_updates += k
+        return {
+            "actor_loss": np.asarray(pi_loss),
+            "critic_loss": np.asarray(q_loss),
+            "ent_coef": np.asarray(alpha),
+        }
+
+    # ----------------------------------------------------------------- state
+
+    def params(self, i: int | None = None) -> dict[str, Any]:
+        """The networks, α and optimiser states as numpy (seed ``i``'s, or stacked)."""
+        state = jax.tree.map(np.asarray, self._state)
+        return state if i is None else jax.tree.map(lambda x: x[i], state)
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Everything that changes, as flat numpy arrays (``np.savez`` takes it as it is)."""
+        out: dict[str, np.ndarray] = {}
+        for j, leaf in enumerate(jax.tree.leaves(self._state)):
+            out[f"state/{j:04d}"] = np.asarray(leaf)
+        for name, key in self._keys.items():
+            out[f"keys/{name}"] = np.asarray(key)
+        for name, array in self.buffers.items():
+            out[f"buffers/{name}"] = array.copy()
+        out["pos"] = np.asarray(self.pos)
+        out["full"] = np.asarray(self.full)
+        out["num_timesteps"] = self.num_timesteps.copy()
+        out["n_updates"] = np.asarray(self.n_updates)
+        out["seeds"] = np.asarray(self.seeds)
+        return out
+
+    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`state_dict`'s output (into a learner made with the same settings)."""
+        seeds = tuple(int(s) for s in np.asarray(state["seeds"]))
+        require(seeds == self.seeds, "seeds", f"state has {list(seeds)}, learner {self.seeds}")
+        leaves, treedef = jax.tree.flatten(self._state)
+        new = [np.asarray(state[f"state/{j:04d}"]) for j in range(len(leaves))]
+        for old, leaf in zip(leaves, new, strict=True):
+            require(old.shape == leaf.shape, "state", f"shape {leaf.shape}, expected {old.shape}")
+        self._state = jax.tree.unflatten(treedef, [jnp.asarray(x) for x in new])
+        self._keys = {name: jnp.asarray(state[f"keys/{name}"]) for name in self._keys}
+        for name, array in self.buffers.items():
+            loaded = np.asarray(state[f"buffers/{name}"])
+            require(loaded.shape == array.shape, "buffer_size", f"state has {loaded.shape}")
+            self.buffers[name] = loaded.astype(array.dtype, copy=True)
+        self.pos = int(state["pos"])
+        self.full = bool(state["full"])
+        self.num_timesteps = np.asarray(state["num_timesteps"], np.int64).copy()
+        self.n_updates = int(state["n_updates"])
+
+    def save(self, path: str | Path) -> None:
+        """:meth:`state_dict` to an ``.npz`` file."""
+        with open(path, "wb") as f:
+            np.savez(f, **self.state_dict())
+
+    def load(self, path: str | Path) -> None:
+        with np.load(path) as data:
+            self.load_state_dict({name: data[name] for name in data.files})
+
+
+class SeedView:
+    """One seed of a :class:`SeedBatchedSAC`, with SB3's ``predict`` signature."""
+
+    def __init__(self, learner: SeedBatchedSAC, i: int) -> None:
+        self.learner = learner
+        self.i = i
+        self.observation_space = learner.observation_space
+        self.action_space = learner.action_space
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, None]:
+        del state, episode_start
+        return self.learner.predict_seed(self.i, observation, deterministic)

@@ -1,0 +1,259 @@
+"""The seed-batched SAC (rmsprl/batched_sac.py): actions, seed independence, exact resumption,
+learning on Pendulum (slow), bad settings."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+batched_sac = pytest.importorskip("rmsprl.batched_sac", exc_type=ImportError)
+gym = pytest.importorskip("gymnasium")
+from gymnasium import spaces  # noqa: E402
+
+from rmsprl.errors import ConfigError  # noqa: E402
+
+SeedBatchedSAC = batched_sac.SeedBatchedSAC
+OBS = spaces.Box(-5.0, 5.0, shape=(3,), dtype=np.float32)
+ACT = spaces.Box(np.array([-2.0, 0.0], np.float32), np.array([2.0, 1.0], np.float32))
+SMALL = {
+    "buffer_size": 300,
+    "batch_size": 16,
+    "learning_starts": 40,
+    "train_freq": 2,
+    "gradient_steps": 2,
+    "net_arch": [8, 8],
+    "activation_fn": "torch.nn.Tanh",
+    "gamma": 0.98,
+    "learning_rate": 1e-3,
+}
+
+
+def make(seeds, **overrides):
+    return SeedBatchedSAC(OBS, ACT, len(seeds), seeds, **{**SMALL, **overrides})
+
+
+class SyntheticEnvs:
+    """One deterministic stand-in env per seed: its observations come from its seed alone, the
+    reward from the action; episodes end (terminated or truncated) on a fixed schedule."""
+
+    def __init__(self, seeds):
+        self.rngs = [np.random.default_rng(1000 + s) for s in seeds]
+        self.t = 0
+        self.obs = self._draw()
+
+    def _draw(self):
+        return np.stack([rng.normal(size=3).astype(np.float32) for rng in self.rngs])
+
+    def step(self, actions):
+        self.t += 1
+        next_obs = self._draw()
+        rewards = -np.square(actions[:, 0] - 0.5 * next_obs[:, 0]) - actions[:, 1]
+        n = len(self.rngs)
+        terminated = np.full(n, self.t % 23 == 0)
+        truncated = np.full(n, self.t % 31 == 0)
+        return next_obs, rewards, terminated, truncated
+
+
+def drive(learner, envs, steps):
+    for _ in range(steps):
+        obs = envs.obs
+        actions = learner.act(obs)
+        next_obs, rewards, terminated, truncated = envs.step(actions)
+        learner.store(obs, actions, rewards, next_obs, terminated, truncated)
+        envs.obs = next_obs
+        if learner.train_due():
+            learner.train()
+
+
+def leaves(tree):
+    import jax
+
+    return jax.tree.leaves(tree)
+
+
+def same(a, b):
+    return all(np.array_equal(x, y) for x, y in zip(leaves(a), leaves(b), strict=True))
+
+
+def test_actions_in_bounds_and_uniform_before_learning_starts():
+    from scipy import stats
+
+    learner = make([0, 1], learning_starts=400)
+    obs = np.zeros((2, 3), np.float32)
+    drawn = []
+    for _ in range(400):
+        actions = learner.act(obs)
+        assert actions.shape == (2, 2) and actions.dtype == np.float32
+        drawn.append(actions)
+        learner.store(obs, actions, np.zeros(2), obs, np.zeros(2), np.zeros(2))
+    drawn = np.stack(drawn)  # [steps, seeds, dims]
+    assert np.all(drawn >= ACT.low) and np.all(drawn <= ACT.high)
+    for dim, (low, high) in enumerate(zip(ACT.low, ACT.high, strict=True)):
+        for seed in range(2):
+            sample = drawn[:, seed, dim]
+            assert stats.kstest(sample, "uniform", args=(low, high - low)).pvalue > 1e-3
+    assert not np.array_equal(drawn[:, 0], drawn[:, 1])  # each seed its own stream
+    # Past learning_starts the policy acts: deterministic actions are seed 0's predict.
+    policy = learner.act(obs, deterministic=True)
+    view, _ = learner.seed_view(0).predict(obs[:1], deterministic=True)
+    np.testing.assert_allclose(policy[0], view[0], rtol=1e-6)
+    assert np.all(policy >= ACT.low) and np.all(policy <= ACT.high)
+    single, _ = learner.seed_view(1).predict(obs[0], deterministic=False)
+    assert single.shape == (2,)
+
+
+def test_truncated_step_bootstraps():
+    learner = make([0])
+    obs, final = np.ones((1, 3)), np.full((1, 3), 2.0)
+    learner.store(obs, np.array([[2.0, 1.0]]), [1.0], final, [False], [True])
+    learner.store(obs, np.array([[-2.0, 0.0]]), [1.0], final, [True], [False])
+    b = learner.buffers
+    assert b["dones"][0, :2].tolist() == [0.0, 1.0]
+    assert np.array_equal(b["next_observations"][0, 0], final[0])
+    assert b["actions"][0, :2].tolist() == [[1.0, 1.0], [-1.0, -1.0]]  # scaled to [-1, 1]
+
+
+def test_seed_behaves_the_same_in_any_group():
+    """seed_axis='map': seed 3 alone, in a group of 5 and in one of 10, bit-identical after
+    training (each seed's random stream comes from its own seed only)."""
+    groups = {
+        seeds: make(seeds, seed_axis="map") for seeds in ((3,), tuple(range(5)), tuple(range(10)))
+    }
+    for seeds, learner in groups.items():
+        drive(learner, SyntheticEnvs(seeds), 120)
+        assert learner.n_updates > 0
+    alone = groups[(3,)].params(0)
+    assert same(alone, groups[tuple(range(5))].params(3))
+    assert same(alone, groups[tuple(range(10))].params(3))
+    assert not same(alone, groups[tuple(range(10))].params(4))
+    assert alone["log_ent_coef"] != 0.0  # α learned ('auto'), from log(1.0)
+
+
+def test_vmap_groups_agree_to_rounding():
+    """seed_axis='vmap' (the default): seed 3's warm-up actions are bit-identical in groups of
+    5 and 10, its parameters after training equal to float rounding."""
+    five, ten = make(tuple(range(5))), make(tuple(range(10)))
+    drive(five, SyntheticEnvs(tuple(range(5))), 120)
+    drive(ten, SyntheticEnvs(tuple(range(10))), 120)
+    warm_up = SMALL["learning_starts"]
+    assert np.array_equal(five.buffers["actions"][3, :warm_up], ten.buffers["actions"][3, :warm_up])
+    for a, b in zip(leaves(five.params(3)), leaves(ten.params(3)), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-6)
+
+
+def test_state_round_trip_continues_identically(tmp_path):
+    seeds = (0, 7)
+    uninterrupted, envs_a = make(seeds, ent_coef=0.05), SyntheticEnvs(seeds)
+    drive(uninterrupted, envs_a, 330)  # past a full buffer: the ring's position wraps
+    assert uninterrupted.full
+    path = tmp_path / "learner.npz"
+    uninterrupted.save(path)
+    restored = make(seeds, ent_coef=0.05)
+    restored.load(path)
+    envs_b = copy.deepcopy(envs_a)  # the envs' own state, as a checkpoint would restore it
+    drive(uninterrupted, envs_a, 60)
+    drive(restored, envs_b, 60)
+    a, b = uninterrupted.state_dict(), restored.state_dict()
+    assert a.keys() == b.keys()
+    for name in a:
+        assert np.array_equal(a[name], b[name]), name
+    assert np.allclose(uninterrupted.params(0)["log_ent_coef"], np.log(0.05))  # α held constant
+    obs = np.zeros((2, 3), np.float32)
+    assert np.array_equal(uninterrupted.act(obs), restored.act(obs))
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("n_seeds", 0),
+        ("batch_size", 0),
+        ("buffer_size", -1),
+        ("train_freq", 0),
+        ("gradient_steps", 1.5),
+        ("learning_starts", -1),
+        ("learning_rate", 0.0),
+        ("gamma", 1.5),
+        ("tau", 0.0),
+        ("ent_coef", "auto_-1"),
+        ("ent_coef", "fixed"),
+        ("net_arch", [64, 0]),
+        ("activation_fn", "torch.nn.Nope"),
+        ("seeds", [1, 1]),
+    ],
+)
+def test_bad_settings_name_the_field(field, value):
+    kwargs = {**SMALL, field: value}
+    n_seeds = kwargs.pop("n_seeds", 2)
+    seeds = kwargs.pop("seeds", list(range(max(n_seeds, 0))))
+    with pytest.raises(ConfigError) as info:
+        SeedBatchedSAC(OBS, ACT, n_seeds, seeds, **kwargs)
+    assert info.value.field == field
+    assert "\n" not in str(info.value)
+
+
+def test_seeds_must_match_n_seeds():
+    with pytest.raises(ConfigError, match="seeds"):
+        SeedBatchedSAC(OBS, ACT, 3, [0, 1], **SMALL)
+
+
+def run_pendulum(seeds, steps, **settings):
+    """``steps`` lockstep steps of Pendulum-v1 per seed; the mean return of each seed's last
+    five training episodes."""
+    envs = [gym.make("Pendulum-v1") for _ in seeds]
+    env = envs[0]
+    learner = SeedBatchedSAC(env.observation_space, env.action_space, len(seeds), seeds, **settings)
+    obs = np.stack([e.reset(seed=s)[0] for e, s in zip(envs, seeds, strict=True)])
+    returns, episode = [[] for _ in seeds], np.zeros(len(seeds))
+    for _ in range(steps):
+        actions = learner.act(obs)
+        results = [e.step(a) for e, a in zip(envs, actions, strict=True)]
+        next_obs = np.stack([r[0] for r in results])
+        rewards = np.array([r[1] for r in results])
+        terminated = np.array([r[2] for r in results])
+        truncated = np.array([r[3] for r in results])
+        learner.store(obs, actions, rewards, next_obs, terminated, truncated)
+        episode += rewards
+        obs = next_obs
+        for i, (e, done) in enumerate(zip(envs, terminated | truncated, strict=True)):
+            if done:
+                returns[i].append(episode[i])
+                episode[i] = 0.0
+                obs[i] = e.reset()[0]
+        if learner.train_due():
+            learner.train()
+    return np.array([np.mean(r[-5:]) for r in returns]), np.array([np.mean(r[:5]) for r in returns])
+
+
+@pytest.mark.slow
+def test_learns_pendulum():
+    """3 seeds, 6000 steps each: every seed's last episodes far better than random (≈ -1200)."""
+    settings = {
+        "learning_starts": 500,
+        "batch_size": 128,
+        "buffer_size": 10_000,
+        "learning_rate": 1e-3,
+        "net_arch": [64, 64],
+    }
+    late, early = run_pendulum((0, 1, 2), 6000, **settings)
+    print(f"pendulum returns: first five episodes {early}, last five {late}")
+    assert np.all(late > -600), late
+    assert np.all(late > early + 400), (early, late)
+
+
+def test_seed_views_drive_the_evaluator():
+    """Each seed's view is what :class:`rmsprl.evaluation.Evaluator` evaluates."""
+    import rmsprl  # noqa: F401  (registers the env ids)
+    from rmsprl.distributions import GaussianContextDistribution
+    from rmsprl.evaluation import Evaluator
+
+    env = gym.make("rmsprl/TwoDoor-v0", product=True)
+    learner = SeedBatchedSAC(env.observation_space, env.action_space, 2, [0, 1], **SMALL)
+    target = GaussianContextDistribution.from_covariance([2.0, 2.0], 0.1 * np.eye(2))
+    space = env.unwrapped.context_space
+    make_env = lambda: gym.make("rmsprl/TwoDoor-v0", product=True)  # noqa: E731
+    evaluator = Evaluator(make_env, target, space, 0.98, episodes=3, seed=5, deterministic=True)
+    first = [evaluator.evaluate(learner.seed_view(i)) for i in range(2)]
+    assert [evaluator.evaluate(learner.seed_view(i)) for i in range(2)] == first
+    assert all(np.isfinite(r["eval_return"]) for r in first)
