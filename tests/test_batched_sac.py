@@ -257,3 +257,102 @@ def test_seed_views_drive_the_evaluator():
     first = [evaluator.evaluate(learner.seed_view(i)) for i in range(2)]
     assert [evaluator.evaluate(learner.seed_view(i)) for i in range(2)] == first
     assert all(np.isfinite(r["eval_return"]) for r in first)
+
+
+def test_updates_match_sb3_sac(monkeypatch):
+    """Two gradient steps from the same weights, minibatches and Gaussian noise give SB3's SAC's
+    actor, critics, targets and entropy coefficient (to float32 rounding)."""
+    import jax
+    import torch
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.type_aliases import ReplayBufferSamples
+
+    settings = {**SMALL, "learning_starts": 0}
+    env = gym.make("Pendulum-v1")
+    learner = SeedBatchedSAC(env.observation_space, env.action_space, 1, [4], **settings)
+    model = SAC(
+        "MlpPolicy",
+        env,
+        learning_rate=settings["learning_rate"],
+        batch_size=settings["batch_size"],
+        gamma=settings["gamma"],
+        policy_kwargs={"net_arch": settings["net_arch"], "activation_fn": torch.nn.Tanh},
+        device="cpu",
+        seed=0,
+    )
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        obs, next_obs = rng.normal(size=(2, 1, 3)).astype(np.float32)
+        learner.store(obs, rng.uniform(-2, 2, (1, 1)), rng.normal(size=1), next_obs,
+                      rng.random(1) < 0.1, [False])  # fmt: skip
+
+    def dense(tree, i):
+        layer = tree["params"][f"_Linear_{i}"]["Dense_0"]
+        return torch.tensor(layer["kernel"].T), torch.tensor(layer["bias"])
+
+    def copy_into(linears, tree, first):
+        with torch.no_grad():
+            for i, linear in enumerate(linears, start=first):
+                linear.weight.copy_(dense(tree, i)[0])
+                linear.bias.copy_(dense(tree, i)[1])
+
+    def linears(module):
+        return [m for m in module.modules() if isinstance(m, torch.nn.Linear)]
+
+    def sb3_actor():
+        return linears(model.actor.latent_pi) + [model.actor.mu, model.actor.log_std]
+
+    def sb3_critic(critic):
+        return linears(critic.q_networks[0]) + linears(critic.q_networks[1])
+
+    start = learner.params(0)
+    copy_into(sb3_actor(), start["actor"], 0)
+    copy_into(sb3_critic(model.critic), start["critic"], 0)
+    copy_into(sb3_critic(model.critic_target), start["critic_target"], 0)
+
+    # The learner's random numbers, as train() draws them: minibatch indices, then per step
+    # the policy's noise on the observations and on the next observations.
+    key, sample_key = jax.random.split(learner._keys["train"][0])
+    idx = np.array(jax.random.randint(sample_key, (2, 16), 0, learner.buffer_fill))
+    noise = []
+    for _ in range(2):
+        key, pi_key, next_key = jax.random.split(key, 3)
+        noise += [np.asarray(jax.random.normal(k, (16, 1))) for k in (pi_key, next_key)]
+    b = {name: torch.tensor(array[0]) for name, array in learner.buffers.items()}
+    batches = iter(
+        ReplayBufferSamples(
+            b["observations"][i],
+            b["actions"][i],
+            b["next_observations"][i],
+            b["dones"][i][:, None],
+            b["rewards"][i][:, None],
+        )  # fmt: skip
+        for i in idx
+    )
+    noises = iter(noise)
+    monkeypatch.setattr(model.replay_buffer, "sample", lambda *args, **kwargs: next(batches))
+    monkeypatch.setattr(
+        torch.distributions.Normal,
+        "rsample",
+        lambda self, sample_shape=(): self.loc + self.scale * torch.tensor(next(noises)),
+    )
+    from stable_baselines3.common.logger import configure
+
+    model.set_logger(configure(None, []))
+    model.train(gradient_steps=2, batch_size=16)
+    learner.train(2)
+
+    assert next(noises, None) is None and next(batches, None) is None  # all drawn, in order
+    after = learner.params(0)
+    assert not same(after["actor"], start["actor"])
+    for name, modules in (
+        ("actor", sb3_actor()),
+        ("critic", sb3_critic(model.critic)),
+        ("critic_target", sb3_critic(model.critic_target)),
+    ):
+        for i, linear in enumerate(modules):
+            weight, bias = dense(after[name], i)
+            np.testing.assert_allclose(linear.weight.detach(), weight, rtol=1e-4, atol=1e-6)
+            np.testing.assert_allclose(linear.bias.detach(), bias, rtol=1e-4, atol=1e-6)
+    np.testing.assert_allclose(model.log_ent_coef.item(), after["log_ent_coef"], rtol=1e-5)
+    assert not np.allclose(after["log_ent_coef"], 0.0)
