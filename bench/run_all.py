@@ -16,10 +16,11 @@ import env_steps
 import eval_time
 import runner_overhead
 import sac_steps
+import seed_group
 import teacher_update
 from common import print_figures
 
-SCRIPTS = (teacher_update, env_steps, eval_time, runner_overhead, sac_steps)
+SCRIPTS = (teacher_update, env_steps, eval_time, runner_overhead, sac_steps, seed_group)
 
 
 def main() -> None:

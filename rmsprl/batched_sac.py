@@ -54,8 +54,6 @@ from __future__ import annotations
 import functools
 import logging
 import math
-import os
-import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -65,19 +63,9 @@ from typing import Any
 
 log = logging.getLogger(__name__)
 
-_XLA_FLAGS = {"--xla_cpu_multi_thread_eigen": "false"}
+from rmsprl import xla  # noqa: E402  (before JAX: XLA on one thread)
 
-
-def _set_xla_flags() -> None:
-    """Add the one-thread XLA flags to ``XLA_FLAGS``; warn if JAX was imported before."""
-    current = os.environ.get("XLA_FLAGS", "")
-    extra = [f"{k}={v}" for k, v in _XLA_FLAGS.items() if k not in current]
-    os.environ["XLA_FLAGS"] = " ".join([current, *extra]).strip()
-    if extra and "jax" in sys.modules:
-        log.warning("JAX was imported before rmsprl.batched_sac: XLA may use more than one thread")
-
-
-_set_xla_flags()
+xla.one_thread(__name__)
 
 import numpy as np  # noqa: E402
 from gymnasium import spaces  # noqa: E402

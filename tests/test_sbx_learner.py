@@ -4,6 +4,10 @@ Needs the ``sbx`` extra, which ``make test`` installs (``EXTRAS=dev,sbx``); with
 tests fail to import rather than pass unseen.
 """
 
+import os
+import subprocess
+import sys
+
 import flax.linen as nn
 import pytest
 from conftest import TINY, metrics_rows, resumable, resumed_after_interruption, run_app
@@ -79,3 +83,17 @@ def test_bad_learner_config_stops_with_one_line(tmp_path, override, expected):
     assert "Traceback" not in output
     errors = [line for line in output.splitlines() if "invalid config" in line]
     assert len(errors) == 1 and expected in errors[0], output
+
+
+@pytest.mark.parametrize("module", ["rmsprl.sbx_sac", "rmsprl.batched_sac"])
+def test_the_jax_learners_run_xla_on_one_thread_and_keep_the_users_flags(module):
+    command = f"import os, {module}, jax; print(os.environ['XLA_FLAGS'])"
+    env = {**os.environ, "XLA_FLAGS": "--xla_dump_to=/tmp/none"}
+    result = subprocess.run(
+        [sys.executable, "-c", command], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert result.stdout.split() == [
+        "--xla_dump_to=/tmp/none",
+        "--xla_cpu_multi_thread_eigen=false",
+    ]
+    assert "imported before" not in result.stderr
