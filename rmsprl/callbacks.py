@@ -76,11 +76,13 @@ class ProgressBarCallback(BaseCallback):
         super().__init__()
         self.bar = bar
         self.every = every
+        # Counted here: a disabled bar (progress_bar=false) keeps its own count at 0.
+        self._shown = bar.n
 
     def _on_step(self) -> bool:
-        shown = self.bar.n
-        if self.num_timesteps - shown >= self.every:
-            self.bar.update(self.num_timesteps - shown)
+        if self.num_timesteps - self._shown >= self.every:
+            self.bar.update(self.num_timesteps - self._shown)
+            self._shown = self.num_timesteps
         return True
 
 

@@ -161,8 +161,7 @@ class MetricsWriter:
             writer.writerows(_csv_row(row) for row in rows)
 
     def close(self) -> None:
-        if hasattr(self, "_file"):
-            self._file.close()
+        self._file.close()
 
     def _dict_writer(self, f: Any) -> csv.DictWriter:
         return csv.DictWriter(f, self.columns, restval="", extrasaction="ignore")

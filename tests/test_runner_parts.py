@@ -83,3 +83,18 @@ def test_evaluator_uses_fixed_contexts_and_scores_success():
     assert failing.evaluate(ScriptedPolicy())["eval_success"] == 0.0
     with pytest.raises(ConfigError, match="^episodes: "):
         Evaluator(make_env, target, space, gamma=0.98, episodes=0, seed=5)
+
+
+def test_a_disabled_progress_bar_is_moved_every_256_steps_not_every_step():
+    from tqdm import tqdm
+
+    from rmsprl.callbacks import ProgressBarCallback
+
+    bar = tqdm(total=10_000, disable=True)  # progress_bar=false: its own count stays 0
+    updates = []
+    bar.update = updates.append
+    callback = ProgressBarCallback(bar)
+    for step in range(1, 1025):
+        callback.num_timesteps = step
+        callback._on_step()
+    assert updates == [256, 256, 256, 256]
