@@ -28,7 +28,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from rmsprl import atomic, hydra_run, run_directory, run_files, schema, targets
 from rmsprl.checkpoint import CheckpointError
-from rmsprl.config_errors import config_section, field_as_written
+from rmsprl.config_errors import config_section, field_as_written, first_line
 from rmsprl.episodes import CurriculumWrapper
 from rmsprl.errors import ConfigError, RunError, full_key
 from rmsprl.provenance import git_commit
@@ -239,7 +239,7 @@ def _composition_error(err: ConfigCompositionException) -> str | None:
     key = full_key(cause) if cause is not None else None
     if key is None:
         return None
-    line = f"{key}: {str(cause).splitlines()[0]}"
+    line = f"{key}: {first_line(cause)}"
     if "is not in struct" in line:  # an untyped node (case): the key can be added
         line += f" (to add it: +{key}=<value>)"
     return line
