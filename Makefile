@@ -20,7 +20,9 @@ SWEEP_TARGETS := $(addprefix sweep-,$(SWEEPS))
 # The budget of every run of the sweep: paper or quick (the grid's values win over both).
 BUDGET ?= paper
 # local (one run after another: Hydra's basic launcher), joblib (parallel on this machine),
-# submitit_local, or slurm (conf/hydra/launcher/slurm.yaml).
+# submitit_local, slurm (conf/hydra/launcher/slurm.yaml), or seed_groups: the seeds of each
+# setting trained in one process, in lockstep (learner=batched_sac, JAX: the sbx extra;
+# GROUP_JOBS groups at once). Its runs are learner=batched_sac runs, kept apart from SB3's.
 LAUNCHER ?= local
 HYDRA_LAUNCHER = $(if $(filter local,$(LAUNCHER)),basic,$(LAUNCHER))
 # basic (Hydra's) or optuna_grid (Optuna's grid sampler, conf/hydra/sweeper/optuna_grid.yaml).
@@ -29,6 +31,8 @@ SWEEPER ?= basic
 SEEDS ?= 3
 # joblib: runs at once (-1: one per core).
 JOBS ?= -1
+# seed_groups: seed groups at once, each in its own process.
+GROUP_JOBS ?= 1
 # slurm: sbatch's partition (null: the cluster's default), time limit in minutes, CPUs per run
 # and memory per run in GB.
 PARTITION ?= null
@@ -42,6 +46,7 @@ SWEEP_DIR ?= multirun/$(SWEEP)/$(BUDGET)
 REPORT_ARGS ?=
 
 LAUNCHER_ARGS_joblib = hydra.launcher.n_jobs=$(JOBS)
+LAUNCHER_ARGS_seed_groups = learner=batched_sac hydra.launcher.n_jobs=$(GROUP_JOBS)
 LAUNCHER_ARGS_slurm = hydra.launcher.partition=$(PARTITION) hydra.launcher.timeout_min=$(TIME_MIN) \
 	hydra.launcher.cpus_per_task=$(CPUS) hydra.launcher.mem_gb=$(MEM_GB)
 LAUNCHER_ARGS_submitit_slurm = $(LAUNCHER_ARGS_slurm)

@@ -3,9 +3,9 @@ defaults:
   - case: two_door
   - env: ${case}
   - teacher: rm_sprl
+  - schema/runner/curriculum@runner  # before the learner: learner=batched_sac sets its runner
   - learner: sac
   - mapping: expert  # F for RM-guided SPRL: expert (case.mapping or the env's) or derived
-  - schema/runner/curriculum@runner
   - schema/evaluation/target_contexts@evaluation
   # published (the code behind the paper's figures) or paper (the supplement's text); the
   # second file holds what the protocol sets for this case, where it sets anything.

@@ -13,8 +13,9 @@ import json
 import logging
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 import hydra
 import torch
@@ -22,7 +23,7 @@ from hydra._internal.utils import run_and_report
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import ConfigCompositionException, MissingConfigException
 from hydra.types import RunMode
-from hydra.utils import instantiate
+from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
@@ -35,6 +36,7 @@ from rmsprl.provenance import git_commit
 from rmsprl.run_directory import FINISHED, StartPlan
 from rmsprl.run_files import FAILURE_FILE, PROVENANCE_FILE
 from rmsprl.runner import CurriculumRunner
+from rmsprl.seed_group import OneSeedGroup, SeedGroupRunner, SeedRun
 
 log = logging.getLogger("rmsprl")
 
@@ -44,8 +46,11 @@ OmegaConf.register_new_resolver("rmsprl_run_path", run_files.run_path, replace=T
 schema.register_configs()
 
 
-def build_runner(cfg: DictConfig, output_dir: str | Path) -> CurriculumRunner:
-    """Build every object of a run from its config; raises :class:`ConfigError` on bad input.
+def build_seed_run(
+    cfg: DictConfig, output_dir: str | Path
+) -> tuple[SeedRun, Callable[..., Any], Callable[..., Any]]:
+    """Every object of a run but its learner and runner, built from its config, and the
+    partials that build those two; raises :class:`ConfigError` on bad input.
 
     Nothing is written to ``output_dir``.
     """
@@ -75,19 +80,74 @@ def build_runner(cfg: DictConfig, output_dir: str | Path) -> CurriculumRunner:
         make_env(), teacher.sample, mapping.machine, gamma, on_episode_end=teacher.on_episode_end
     )
     with config_section("learner"):
-        learner = instantiate(cfg.learner)(env=train_env, seed=seed)
+        make_learner = instantiate(cfg.learner)
     with config_section("evaluation"):
         evaluator = instantiate(cfg.evaluation)(
             make_env=make_env, target=target, context_space=context_space, gamma=gamma
         )
     with config_section("runner"):
-        return instantiate(cfg.runner)(
+        make_runner = instantiate(cfg.runner)
+    run = SeedRun(
+        seed=seed,
+        teacher=teacher,
+        train_env=train_env,
+        evaluator=evaluator,
+        output_dir=Path(output_dir),
+        run_config=OmegaConf.to_container(cfg, resolve=True),
+    )
+    return run, make_learner, make_runner
+
+
+def groups_seeds(cfg: DictConfig) -> bool:
+    """Whether the config's runner runs seeds in lockstep groups (``learner=batched_sac``)."""
+    return issubclass(get_class(cfg.runner._target_), SeedGroupRunner)
+
+
+def build_group(cfgs: Sequence[DictConfig], output_dirs: Sequence[Path]) -> SeedGroupRunner:
+    """The seed group of ``cfgs`` (one per seed, equal but for ``seed``), each seed's run in
+    its directory of ``output_dirs``; raises :class:`ConfigError` on bad input (the field
+    named as in a single run's config)."""
+    return group_runner([build_seed_run(c, d) for c, d in zip(cfgs, output_dirs, strict=True)])
+
+
+def group_runner(
+    parts: Sequence[tuple[SeedRun, Callable[..., Any], Callable[..., Any]]],
+) -> SeedGroupRunner:
+    """The seed group of :func:`build_seed_run`'s answers for its seeds; raises
+    :class:`ConfigError` on a bad learner or runner setting."""
+    runs = [run for run, _, _ in parts]
+    _, make_learner, make_runner = parts[0]
+    env = runs[0].train_env
+    with config_section("learner"):
+        learner = make_learner(
+            observation_space=env.observation_space,
+            action_space=env.action_space,
+            n_seeds=len(runs),
+            seeds=[r.seed for r in runs],
+        )
+    with config_section("runner"):
+        return make_runner(runs, make_learner, learner=learner)
+
+
+def build_runner(cfg: DictConfig, output_dir: str | Path) -> CurriculumRunner | OneSeedGroup:
+    """Every object of a run, built from its config; raises :class:`ConfigError` on bad input.
+
+    Nothing is written to ``output_dir``. A seed-group runner (``learner=batched_sac``) runs
+    the one seed as a group of one.
+    """
+    if groups_seeds(cfg):
+        return OneSeedGroup(build_group([cfg], [Path(output_dir)]))
+    run, make_learner, make_runner = build_seed_run(cfg, output_dir)
+    with config_section("learner"):
+        learner = make_learner(env=run.train_env, seed=run.seed)
+    with config_section("runner"):
+        return make_runner(
             learner=learner,
-            teacher=teacher,
-            train_env=train_env,
-            evaluator=evaluator,
+            teacher=run.teacher,
+            train_env=run.train_env,
+            evaluator=run.evaluator,
             output_dir=output_dir,
-            run_config=OmegaConf.to_container(cfg, resolve=True),
+            run_config=run.run_config,
         )
 
 
@@ -111,15 +171,12 @@ class RunFailed(Exception):
 LOCK_FILE = ".lock"
 
 
-def check(cfg: DictConfig, output_dir: Path) -> tuple[CurriculumRunner, StartPlan]:
-    """Every check of a start, the config's and the run directory's; nothing is written.
-
-    Raises :class:`RunFailed` (exit code 2) with one line naming the field as the user wrote
-    it, or what in the run directory stops the start.
-    """
+@contextlib.contextmanager
+def refusals(cfg: DictConfig) -> Iterator[None]:
+    """A refused start as :class:`RunFailed` (exit code 2): one line naming the field as the
+    user wrote it, or what in the run directory stops the start."""
     try:
-        runner = build_runner(cfg, output_dir)
-        return runner, runner.plan()
+        yield
     except CheckpointError as err:
         raise RunFailed(2, f"cannot resume: {err}") from None
     except ConfigError as err:
@@ -128,36 +185,75 @@ def check(cfg: DictConfig, output_dir: Path) -> tuple[CurriculumRunner, StartPla
         ) from None
 
 
-def run(cfg: DictConfig, output_dir: Path, runner: CurriculumRunner, plan: StartPlan) -> float:
-    """Run (or resume, or find finished) one accepted run; return its final evaluation return.
+def check(cfg: DictConfig, output_dir: Path) -> tuple[CurriculumRunner | OneSeedGroup, StartPlan]:
+    """Every check of a start, the config's and the run directory's; nothing is written.
 
-    The return value is what a sweeper that optimises (Optuna) records for the job.
+    Raises :class:`RunFailed` (exit code 2), see :func:`refusals`.
     """
-    choices = HydraConfig.get().runtime.choices
+    with refusals(cfg):
+        runner = build_runner(cfg, output_dir)
+        return runner, runner.plan()
+
+
+def record_refusal(cfg: DictConfig, output_dir: Path, err: RunFailed) -> None:
+    """A directory that holds a run stays exactly as it was. One that holds none (a sweep's
+    new job) records the refusal, for the reports."""
+    if not run_directory.holds_a_run(output_dir):
+        with contextlib.suppress(OSError):
+            hydra_run.write_metadata(output_dir, cfg)
+        record_failure(output_dir, err.code, str(err))
+
+
+def record_start(cfg: DictConfig, output_dir: Path, plan: StartPlan) -> None:
+    """What an accepted start writes first: Hydra's metadata and the provenance of a run that
+    is not finished; no failure record of an earlier attempt stays."""
+    with contextlib.suppress(OSError):
+        (output_dir / FAILURE_FILE).unlink(missing_ok=True)  # this attempt's outcome replaces it
     if plan.kind != FINISHED:
         hydra_run.write_metadata(output_dir, cfg)
         if not (output_dir / PROVENANCE_FILE).exists():
             # The code that started the run, for the reports made from it (rmsprl.analysis).
             provenance = json.dumps({"commit": git_commit()}) + "\n"
             atomic.write_text(output_dir / PROVENANCE_FILE, provenance)
+
+
+def run(
+    cfg: DictConfig, output_dir: Path, runner: CurriculumRunner | OneSeedGroup, plan: StartPlan
+) -> float:
+    """Run (or resume, or find finished) one accepted run; return its final evaluation return.
+
+    The return value is what a sweeper that optimises (Optuna) records for the job.
+    """
+    record_start(cfg, output_dir, plan)
+    log_start(cfg, output_dir, runner.iterations, runner.n_step)
+    try:
+        rows = runner.run(plan)
+    except RunError as err:
+        raise RunFailed(3, f"run stopped: {err}") from None
+    return final_return(rows)
+
+
+def log_start(cfg: DictConfig, output_dir: Path, iterations: int, n_step: int) -> None:
+    choices = HydraConfig.get().runtime.choices
     log.info(
         "case %s | teacher %s | %s MDP | seed %s | %d iterations x %d steps -> %s",
         choices.get("case"),
         choices.get("teacher"),
         "product" if cfg.env.get("product") else "plain",
         cfg.seed,
-        runner.iterations,
-        runner.n_step,
+        iterations,
+        n_step,
         output_dir,
+        extra={"seed": cfg.seed},
     )
-    try:
-        rows = runner.run(plan)
-    except RunError as err:
-        raise RunFailed(3, f"run stopped: {err}") from None
+
+
+def final_return(rows: list[dict[str, Any]]) -> float:
+    """A run's result for a sweeper: its last evaluation's return."""
     return float(rows[-1].get("eval_return", float("nan"))) if rows else float("nan")
 
 
-def _record_failure(output_dir: Path, code: int, error: str) -> None:
+def record_failure(output_dir: Path, code: int, error: str) -> None:
     with contextlib.suppress(OSError):  # an unwritable directory is already the error reported
         record = json.dumps({"exit_code": code, "error": error})
         atomic.write_text(output_dir / FAILURE_FILE, record)
@@ -200,23 +296,16 @@ def _main(cfg: DictConfig, output_dir: Path) -> float:
     try:
         runner, plan = check(cfg, output_dir)
     except RunFailed as err:
-        # Refused: a directory that holds a run stays exactly as it was. One that holds none
-        # (a sweep's new job) records the failure, for the reports.
-        if not run_directory.holds_a_run(output_dir):
-            with contextlib.suppress(OSError):
-                hydra_run.write_metadata(output_dir, cfg)
-            _record_failure(output_dir, err.code, str(err))
+        record_refusal(cfg, output_dir, err)
         _stop(err)
-    with contextlib.suppress(OSError):
-        (output_dir / FAILURE_FILE).unlink(missing_ok=True)  # this attempt's outcome replaces it
     with hydra_run.log_file(output_dir):
         try:
             return run(cfg, output_dir, runner, plan)
         except RunFailed as err:
-            _record_failure(output_dir, err.code, str(err))
+            record_failure(output_dir, err.code, str(err))
             _stop(err)
         except Exception as err:
-            _record_failure(output_dir, 1, f"{type(err).__name__}: {err}")
+            record_failure(output_dir, 1, f"{type(err).__name__}: {err}")
             raise
     raise AssertionError("unreachable")  # _stop exits or raises
 

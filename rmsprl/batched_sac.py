@@ -116,6 +116,18 @@ def activation(value: Any) -> Callable[[jax.Array], jax.Array]:
     return _ACTIVATIONS[name]
 
 
+def _torch_activation(value: Any) -> type:
+    """The torch class for an activation given as a torch class or its dotted name."""
+    import torch
+
+    if isinstance(value, type) and issubclass(value, torch.nn.Module):
+        return value
+    name = str(value)
+    found = getattr(torch.nn, name.rsplit(".", 1)[-1], None) if name.startswith("torch.") else None
+    require(isinstance(found, type), "activation_fn", f"no torch class for {value!r}; pass one")
+    return found
+
+
 def _torch_uniform(fan_in: int) -> Callable[..., jax.Array]:
     """torch's ``nn.Linear`` initialisation: uniform in ±1/sqrt(fan_in)."""
     bound = 1.0 / math.sqrt(fan_in)
@@ -304,15 +316,24 @@ def _functions(spec: _Spec) -> SimpleNamespace:
             actor_params, keys, obs, random
         )
 
-    @partial(jax.jit, static_argnames="deterministic")
-    def predict(actor_params, i, key, obs, deterministic):
-        params = jax.tree.map(lambda x: x[i], actor_params)
+    def predict_one(params, key, obs, deterministic):
         mean, log_std = actor.apply(params, obs)
         if deterministic:
             return unscale(jnp.tanh(mean)), key
         key, noise_key = jax.random.split(key)
         action, _ = _squashed_sample(mean, log_std, noise_key)
         return unscale(action), key
+
+    @partial(jax.jit, static_argnames="deterministic")
+    def predict(actor_params, i, key, obs, deterministic):
+        return predict_one(jax.tree.map(lambda x: x[i], actor_params), key, obs, deterministic)
+
+    @partial(jax.jit, static_argnames="deterministic")
+    def predict_all(actor_params, keys, obs, advance, deterministic):
+        actions, new_keys = _over_seeds(
+            partial(predict_one, deterministic=deterministic), spec.seed_axis
+        )(actor_params, keys, obs)
+        return actions, jnp.where(advance[:, None], new_keys, keys)
 
     @partial(jax.jit, static_argnames=("n_steps", "batch_size"))
     def sample_indices(keys, upper, n_steps, batch_size):
@@ -395,7 +416,13 @@ def _functions(spec: _Spec) -> SimpleNamespace:
 
     train = jax.jit(_over_seeds(train_one, spec.seed_axis))
     return SimpleNamespace(
-        actor=actor, init=init, act=act, predict=predict, sample_indices=sample_indices, train=train
+        actor=actor,
+        init=init,
+        act=act,
+        predict=predict,
+        predict_all=predict_all,
+        sample_indices=sample_indices,
+        train=train,
     )
 
 
@@ -488,6 +515,7 @@ class SeedBatchedSAC:
         pi_arch, qf_arch = _net_arch(net_arch)
         self.net_arch = net_arch
         self.activation_fn = activation(activation_fn)
+        self._activation_setting = activation_fn
         self._low = np.asarray(action_space.low, np.float32).reshape(-1)
         self._high = np.asarray(action_space.high, np.float32).reshape(-1)
 
@@ -582,6 +610,25 @@ class SeedBatchedSAC:
             self._keys["eval"] = self._keys["eval"].at[i].set(key)
         actions = np.asarray(actions)[:n].reshape(n, *self.action_space.shape)
         return (actions[0] if single else actions), None
+
+    def predict_all(
+        self, obs: np.ndarray, deterministic: bool = True, acting: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Every seed's policy on its own batch of observations, ``[n_seeds, batch, *obs]`` →
+        ``[n_seeds, batch, *action]``, in one jitted call (a seed group's evaluation). Each seed
+        draws its noise from its evaluation key, as :meth:`predict_seed` does; only the seeds
+        that are ``acting`` (default: all) use up random numbers, so that a seed draws the same
+        numbers whatever the other seeds of its group do."""
+        obs = np.asarray(obs, np.float32)
+        n_batch = obs.shape[1]
+        obs = obs.reshape(self.n_seeds, n_batch, self.obs_dim)
+        acting = np.ones(self.n_seeds, bool) if acting is None else np.asarray(acting, bool)
+        actions, keys = self._fn.predict_all(
+            self._state["actor"], self._keys["eval"], obs, acting, deterministic
+        )
+        if not deterministic:
+            self._keys["eval"] = keys
+        return np.asarray(actions).reshape(self.n_seeds, n_batch, *self.action_space.shape)
 
     def seed_view(self, i: int) -> SeedView:
         """Seed ``i`` as an object with SB3's ``predict`` (what ``Evaluator.evaluate`` calls)."""
@@ -697,6 +744,102 @@ class SeedBatchedSAC:
         self.num_timesteps = np.asarray(state["num_timesteps"], np.int64).copy()
         self.n_updates = int(state["n_updates"])
 
+    def seed_state_dict(self, i: int) -> dict[str, np.ndarray]:
+        """Seed ``i``'s part of :meth:`state_dict`: the state of a learner of that one seed.
+
+        Only the filled part of its replay buffer is kept (a checkpoint early in a run is
+        small); :meth:`load_seed_state_dicts` puts the rest back as zeros.
+        """
+        require(0 <= i < self.n_seeds, "i", f"must be in [0, {self.n_seeds}), got {i}")
+        fill = self.buffer_fill
+        out: dict[str, np.ndarray] = {}
+        for name, array in self.state_dict().items():
+            if name.startswith("buffers/"):
+                out[name] = array[i : i + 1, :fill]
+            elif name in ("pos", "full", "n_updates"):  # shared by the group (lockstep)
+                out[name] = array
+            else:
+                out[name] = array[i : i + 1]
+        return out
+
+    def load_seed_state_dicts(self, states: Sequence[dict[str, np.ndarray]]) -> None:
+        """Restore the group from one :meth:`seed_state_dict` per seed, in the group's order
+        (each saved alone or in any group of the same settings, at the same step)."""
+        require(
+            len(states) == self.n_seeds,
+            "states",
+            f"needs one state per seed ({self.n_seeds}), got {len(states)}",
+        )
+        for name in ("pos", "full", "n_updates"):
+            values = {int(np.asarray(s[name])) for s in states}
+            require(len(values) == 1, "states", f"the seeds' {name} differ: {sorted(values)}")
+        stacked: dict[str, np.ndarray] = {}
+        for name in states[0]:
+            if name in ("pos", "full", "n_updates"):
+                stacked[name] = np.asarray(states[0][name])
+            elif name.startswith("buffers/"):
+                parts = [np.asarray(s[name]) for s in states]
+                array = np.concatenate(parts)
+                pad = self.buffer_size - array.shape[1]
+                require(pad >= 0, "buffer_size", f"state holds {array.shape[1]} transitions")
+                stacked[name] = np.pad(array, [(0, 0), (0, pad)] + [(0, 0)] * (array.ndim - 2))
+            else:
+                stacked[name] = np.concatenate([np.asarray(s[name]) for s in states])
+        self.load_state_dict(stacked)
+
+    def save_sb3(self, i: int, path: str | Path, env: Any, activation_fn: Any = None) -> None:
+        """Seed ``i`` as stable-baselines3's ``SAC.save`` writes a model without its replay
+        buffer (a run's ``policy.zip``): its actor, critics, targets and α in an SB3 SAC of the
+        same settings, so that ``SAC.load`` and every tool that reads a run's policy read it.
+        ``activation_fn`` is the torch class of the networks' activation (by default the one
+        the learner was given, when it was a torch class or its name). The Adam states are not
+        carried over (a checkpoint holds them)."""
+        import torch
+        from stable_baselines3 import SAC
+
+        if activation_fn is None:
+            activation_fn = _torch_activation(self._activation_setting)
+
+        params = self.params(i)
+        model = SAC(
+            "MlpPolicy",
+            env,
+            learning_rate=self.learning_rate,
+            buffer_size=1,  # not saved; the real size is recorded below
+            learning_starts=self.learning_starts,
+            batch_size=self.batch_size,
+            tau=self.tau,
+            gamma=self.gamma,
+            train_freq=self.train_freq,
+            ent_coef=self.ent_coef,
+            target_entropy=self.target_entropy,
+            policy_kwargs={"net_arch": self.net_arch, "activation_fn": activation_fn},
+            device="cpu",
+            seed=self.seeds[i],
+        )
+        model.buffer_size = self.buffer_size
+
+        def linears(module: torch.nn.Module) -> list[torch.nn.Linear]:
+            return [m for m in module.modules() if isinstance(m, torch.nn.Linear)]
+
+        def copy(tree: dict[str, Any], layers: list[torch.nn.Linear]) -> None:
+            for k, layer in enumerate(layers):
+                dense = tree["params"][f"_Linear_{k}"]["Dense_0"]
+                layer.weight.copy_(torch.tensor(np.asarray(dense["kernel"]).T))
+                layer.bias.copy_(torch.tensor(np.asarray(dense["bias"])))
+
+        actor = model.actor
+        with torch.no_grad():
+            copy(params["actor"], [*linears(actor.latent_pi), actor.mu, actor.log_std])
+            for name in ("critic", "critic_target"):
+                critic = getattr(model, name)
+                copy(params[name], [m for q in critic.q_networks for m in linears(q)])
+            if self.learn_ent_coef:
+                model.log_ent_coef.fill_(float(params["log_ent_coef"]))
+        model.num_timesteps = int(self.num_timesteps[i])
+        model._n_updates = self.n_updates
+        model.save(path, exclude=["replay_buffer"])
+
     def save(self, path: str | Path) -> None:
         """:meth:`state_dict` to an ``.npz`` file."""
         with open(path, "wb") as f:
@@ -705,6 +848,23 @@ class SeedBatchedSAC:
     def load(self, path: str | Path) -> None:
         with np.load(path) as data:
             self.load_state_dict({name: data[name] for name in data.files})
+
+
+def from_policy_kwargs(
+    observation_space: spaces.Box,
+    action_space: spaces.Box,
+    n_seeds: int,
+    seeds: Sequence[int],
+    *,
+    policy_kwargs: dict[str, Any] | None = None,
+    **settings: Any,
+) -> SeedBatchedSAC:
+    """A :class:`SeedBatchedSAC` with its networks named as SB3 names them, ``policy_kwargs``
+    (``net_arch``, ``activation_fn``), the form ``learner=sac``'s config has them in."""
+    kwargs = dict(policy_kwargs or {})
+    unknown = sorted(set(kwargs) - {"net_arch", "activation_fn"})
+    require(not unknown, "policy_kwargs", f"takes net_arch and activation_fn, got {unknown}")
+    return SeedBatchedSAC(observation_space, action_space, n_seeds, seeds, **kwargs, **settings)
 
 
 class SeedView:

@@ -61,10 +61,27 @@ class CurriculumIteration:
 
     @property
     def evaluation_due(self) -> bool:
+        """Whether the iteration just ended (``iteration``) is evaluated."""
         return self.iteration % self.eval_every == 0 or self.iteration == self.iterations
 
-    def end(self, env_steps: int, policy: BaseAlgorithm) -> dict[str, Any]:
-        """End the current iteration at ``env_steps`` total env steps; return its row."""
+    @property
+    def evaluation_due_next(self) -> bool:
+        """Whether the iteration now running is evaluated when it ends."""
+        following = self.iteration + 1
+        return following % self.eval_every == 0 or following == self.iterations
+
+    def end(
+        self,
+        env_steps: int,
+        policy: BaseAlgorithm | None = None,
+        evaluation: dict[str, float] | None = None,
+    ) -> dict[str, Any]:
+        """End the current iteration at ``env_steps`` total env steps; return its row.
+
+        When it is evaluated, ``policy`` is evaluated here, unless the caller ran the
+        evaluation itself and passes its result, ``evaluation`` (with its ``eval_s``): a seed
+        group evaluates all its seeds in one batched pass (:mod:`rmsprl.seed_group`).
+        """
         self.iteration += 1
         # ALGO LOGIC: the episodes that finished during the iteration go to the teacher.
         episodes = self.train_env.pop_finished()
@@ -80,7 +97,9 @@ class CurriculumIteration:
         row.update(self.teacher.update(episodes))
         row["teacher_update_s"] = time.perf_counter() - start
         row.update(self.teacher.metrics())
-        if self.evaluation_due:
+        if self.evaluation_due and evaluation is not None:
+            row.update(evaluation)
+        elif self.evaluation_due:
             start = time.perf_counter()
             # ALGO LOGIC: the policy on the target's fixed contexts (SPEC §5).
             row.update(self.evaluator.evaluate(policy))
@@ -88,6 +107,12 @@ class CurriculumIteration:
         row["wall_s"] = self.wall_s
         self.rows.append(row)
         return row
+
+
+def resumed_progress(iteration: int, state: dict[str, Any]) -> dict[str, Any]:
+    """:class:`CurriculumIteration`'s ``iteration``, ``rows`` and ``wall_offset`` for a run
+    resumed at ``iteration`` from a checkpoint's ``state`` (its ``rows`` and ``wall_s``)."""
+    return {"iteration": iteration, "rows": state["rows"], "wall_offset": float(state["wall_s"])}
 
 
 def _mean(values: list[float]) -> float:

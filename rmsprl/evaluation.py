@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -10,7 +10,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 from rmsprl import limits
 from rmsprl.distributions import GaussianContextDistribution
-from rmsprl.errors import ConfigError
+from rmsprl.errors import ConfigError, require
 
 
 class Evaluator:
@@ -46,32 +46,65 @@ class Evaluator:
 
     def evaluate(self, learner: BaseAlgorithm) -> dict[str, float]:
         """``eval_success`` (share of episodes whose RM reached its goal) and ``eval_return``."""
-        n = len(self.envs)
+
+        def act(obs: np.ndarray, active: np.ndarray) -> np.ndarray:
+            # Only the episodes still running: the policy's batch shrinks as they end.
+            actions = np.zeros((1, len(self.envs), *self.envs[0].action_space.shape))
+            idx = np.flatnonzero(active[0])
+            actions[0, idx] = learner.predict(obs[0, idx], deterministic=self.deterministic)[0]
+            return actions
+
+        return evaluate_together([self], act)[0]
+
+    def reset(self) -> np.ndarray:
+        """Every env reset to its context, the first observations stacked."""
         # Reseeded every time: each evaluation starts from the same initial states, and no env
         # state carries over from one evaluation to the next.
-        obs = np.stack(
+        return np.stack(
             [
                 env.reset(seed=self.seed + i, options={"context": c})[0]
                 for i, (env, c) in enumerate(zip(self.envs, self.contexts, strict=True))
             ]
         )
-        active = np.ones(n, dtype=bool)
-        returns = np.zeros(n)
-        success = np.zeros(n, dtype=bool)
-        discount = 1.0
-        while active.any():
-            idx = np.flatnonzero(active)
-            actions, _ = learner.predict(obs[idx], deterministic=self.deterministic)
-            for i, action in zip(idx, actions, strict=True):
-                next_obs, reward, terminated, truncated, info = self.envs[i].step(action)
-                returns[i] += discount * reward
-                obs[i] = next_obs
-                if terminated or truncated:
-                    active[i] = False
-                    success[i] = bool(info["success"])
-            discount *= self.gamma
-        return {"eval_success": float(success.mean()), "eval_return": float(returns.mean())}
 
     def close(self) -> None:
         for env in self.envs:
             env.close()
+
+
+def evaluate_together(
+    evaluators: Sequence[Evaluator], act: Callable[[np.ndarray, np.ndarray], np.ndarray]
+) -> list[dict[str, float]]:
+    """Run the evaluations of several policies at once (a seed group's: one per seed).
+
+    ``act(obs, active)`` gets every evaluator's observations, ``[n_evaluators, episodes, *obs]``,
+    and which episodes still run, ``[n_evaluators, episodes]``, and returns the actions in the
+    same layout (those of finished episodes are ignored): one policy call per time step for all.
+    """
+    require(
+        len({len(e.envs) for e in evaluators}) == 1,
+        "evaluators",
+        "must all run the same number of episodes",
+    )
+    obs = np.stack([e.reset() for e in evaluators])
+    n, episodes = obs.shape[:2]
+    active = np.ones((n, episodes), dtype=bool)
+    returns = np.zeros((n, episodes))
+    success = np.zeros((n, episodes), dtype=bool)
+    discount = [1.0] * n  # Python floats, as the single-policy evaluation always had them
+    while active.any():
+        actions = act(obs, active)
+        for g, i in zip(*np.nonzero(active), strict=True):
+            next_obs, reward, terminated, truncated, info = (
+                evaluators[g].envs[i].step(actions[g, i])
+            )
+            returns[g, i] += discount[g] * reward
+            obs[g, i] = next_obs
+            if terminated or truncated:
+                active[g, i] = False
+                success[g, i] = bool(info["success"])
+        discount = [d * e.gamma for d, e in zip(discount, evaluators, strict=True)]
+    return [
+        {"eval_success": float(s.mean()), "eval_return": float(r.mean())}
+        for s, r in zip(success, returns, strict=True)
+    ]

@@ -36,10 +36,16 @@ def write_metadata(output_dir: Path, cfg: DictConfig) -> None:
 
 
 @contextlib.contextmanager
-def log_file(output_dir: Path) -> Iterator[None]:
-    """Log to ``<output_dir>/<job name>.log`` (appending) while the block runs."""
+def log_file(output_dir: Path, seed: int | None = None) -> Iterator[None]:
+    """Log to ``<output_dir>/<job name>.log`` (appending) while the block runs.
+
+    With ``seed`` (a seed of a group, :mod:`rmsprl.seed_group_jobs`), the records that name
+    another seed (``extra={"seed": ...}``) are left out.
+    """
     handler = logging.FileHandler(output_dir / f"{HydraConfig.get().job.name}.log")
     handler.setFormatter(logging.Formatter(LOG_FORMAT))
+    if seed is not None:
+        handler.addFilter(lambda record: getattr(record, "seed", seed) == seed)
     root = logging.getLogger()
     root.addHandler(handler)
     try:

@@ -15,7 +15,7 @@ import contextlib
 import json
 import logging
 import shutil
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +37,7 @@ from rmsprl.callbacks import (
     RowWriter,
 )
 from rmsprl.checkpoint import Checkpoint, latest_checkpoint, write_checkpoint
-from rmsprl.curriculum import CurriculumIteration
+from rmsprl.curriculum import CurriculumIteration, resumed_progress
 from rmsprl.episodes import CurriculumWrapper
 from rmsprl.errors import ConfigError, RunError
 from rmsprl.evaluation import Evaluator
@@ -46,6 +46,54 @@ from rmsprl.run_files import MetricsWriter, metric_columns
 from rmsprl.teachers import Teacher
 
 log = logging.getLogger(__name__)
+
+
+def check_schedule(n_step: int, iterations: int, eval_every: int, keep_checkpoints: int) -> None:
+    """The loop's settings, each an integer in its range; raises ConfigError naming the field."""
+    for name, value in (
+        ("n_step", n_step),
+        ("iterations", iterations),
+        ("eval_every", eval_every),
+        ("keep_checkpoints", keep_checkpoints),
+    ):
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise ConfigError(name, f"must be an integer >= 1, got {value!r}")
+    for name, value, limit in (
+        ("n_step", n_step, limits.MAX_N_STEP),
+        ("iterations", iterations, limits.MAX_ITERATIONS),
+        ("keep_checkpoints", keep_checkpoints, limits.MAX_KEEP_CHECKPOINTS),
+    ):
+        if value > limit:
+            raise ConfigError(name, f"must be an integer <= {limit}, got {value!r}")
+    if n_step * iterations > limits.MAX_ENV_STEPS:
+        raise ConfigError(
+            "n_step",
+            f"n_step x iterations must be <= {limits.MAX_ENV_STEPS} env steps, got "
+            f"{n_step} x {iterations} = {n_step * iterations}",
+        )
+
+
+@contextlib.contextmanager
+def write_errors(
+    run_dir: Path, when: Callable[[], str], path: Path | None = None
+) -> Iterator[None]:
+    """Turn a failed write (full disk, read-only directory) into one clear RunError: an
+    :class:`atomic.WriteError` names its file; any other OS error is one of ``path``'s. The
+    message says ``when()`` (``at iteration 7``) and what survives in ``run_dir``."""
+    try:
+        yield
+    except OSError as err:
+        if not isinstance(err, atomic.WriteError) and path is None:
+            raise
+        where = err.path if isinstance(err, atomic.WriteError) else path
+        last = latest_checkpoint(run_dir)
+        kept = (
+            f"the last complete checkpoint, {last.name}, is intact" if last else "no checkpoint yet"
+        )
+        raise RunError(
+            f"cannot write {where} ({err.strerror or err}) {when()}; {kept}: make room or fix "
+            "permissions, then rerun the same command to resume"
+        ) from None
 
 
 class CurriculumRunner:
@@ -66,27 +114,7 @@ class CurriculumRunner:
         keep_checkpoints: int = 2,
         progress_bar: bool = True,
     ) -> None:
-        for name, value in (
-            ("n_step", n_step),
-            ("iterations", iterations),
-            ("eval_every", eval_every),
-            ("keep_checkpoints", keep_checkpoints),
-        ):
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ConfigError(name, f"must be an integer >= 1, got {value!r}")
-        for name, value, limit in (
-            ("n_step", n_step, limits.MAX_N_STEP),
-            ("iterations", iterations, limits.MAX_ITERATIONS),
-            ("keep_checkpoints", keep_checkpoints, limits.MAX_KEEP_CHECKPOINTS),
-        ):
-            if value > limit:
-                raise ConfigError(name, f"must be an integer <= {limit}, got {value!r}")
-        if n_step * iterations > limits.MAX_ENV_STEPS:
-            raise ConfigError(
-                "n_step",
-                f"n_step x iterations must be <= {limits.MAX_ENV_STEPS} env steps, got "
-                f"{n_step} x {iterations} = {n_step * iterations}",
-            )
+        check_schedule(n_step, iterations, eval_every, keep_checkpoints)
         self.learner = learner
         self.teacher = teacher
         self.train_env = train_env
@@ -219,27 +247,10 @@ class CurriculumRunner:
                 keep=self.keep_checkpoints,
             )
 
-    @contextlib.contextmanager
-    def _write_errors(self, path: Path | None = None) -> Iterator[None]:
-        """Turn a failed write (full disk, read-only directory) into one clear RunError: an
-        :class:`atomic.WriteError` names its file; any other OS error is one of ``path``'s."""
-        try:
-            yield
-        except OSError as err:
-            if not isinstance(err, atomic.WriteError) and path is None:
-                raise
-            where = err.path if isinstance(err, atomic.WriteError) else path
-            last = latest_checkpoint(self.output_dir)
-            kept = (
-                f"the last complete checkpoint, {last.name}, is intact"
-                if last
-                else "no checkpoint yet"
-            )
-            raise RunError(
-                f"cannot write {where} ({err.strerror or err}) at iteration "
-                f"{self.curriculum.iteration}; {kept}: make room or fix permissions, then rerun "
-                "the same command to resume"
-            ) from None
+    def _write_errors(self, path: Path | None = None) -> contextlib.AbstractContextManager:
+        return write_errors(
+            self.output_dir, lambda: f"at iteration {self.curriculum.iteration}", path
+        )
 
     def restore(self, checkpoint: Checkpoint) -> None:
         """Continue from ``checkpoint``: learner, replay buffer, env, teacher and generators."""
@@ -257,16 +268,10 @@ class CurriculumRunner:
         torch.set_rng_state(state["torch_rng"])
         np.random.set_state(state["numpy_rng"])  # noqa: NPY002
         self.learner, self.train_env = learner, train_env
-        self.curriculum = self._curriculum(
-            train_env, checkpoint.iteration, state["rows"], float(state["wall_s"])
-        )
+        self.curriculum = self._curriculum(train_env, resumed_progress(checkpoint.iteration, state))
 
     def _curriculum(
-        self,
-        train_env: CurriculumWrapper,
-        iteration: int = 0,
-        rows: Sequence[dict[str, Any]] = (),
-        wall_offset: float = 0.0,
+        self, train_env: CurriculumWrapper, progress: dict[str, Any] | None = None
     ) -> CurriculumIteration:
         return CurriculumIteration(
             self.teacher,
@@ -274,7 +279,5 @@ class CurriculumRunner:
             self.evaluator,
             iterations=self.iterations,
             eval_every=self.eval_every,
-            iteration=iteration,
-            rows=rows,
-            wall_offset=wall_offset,
+            **(progress or {}),
         )

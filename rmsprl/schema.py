@@ -19,7 +19,7 @@ import ast
 import dataclasses
 import inspect
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -292,15 +292,21 @@ def _check_ent_coef(where: str, value: Any) -> None:
         )
 
 
-@dataclass
-class SACConfig:
-    """``learner=sac``: stable-baselines3's SAC with the case's settings (supplement B.1)."""
+def _one_of(*choices: str) -> Callable[[str, Any], None]:
+    def check(where: str, value: Any) -> None:
+        if value not in choices:
+            raise ConfigError(where, f"must be one of {', '.join(choices)}, got {value!r}")
 
-    _target_: str = "stable_baselines3.SAC"
+    return check
+
+
+@dataclass
+class SACKeys:
+    """The keys every SAC learner shares, SB3's names (``conf/learner_base/sac.yaml``)."""
+
+    _target_: str = MISSING
     _partial_: bool = True
     _convert_: str = "all"
-    policy: str = "MlpPolicy"
-    """SB3's policy class"""
     gamma: float = bounded(_DISCOUNT)
     """the discount"""
     learning_rate: float = bounded(_POSITIVE)
@@ -317,6 +323,15 @@ class SACConfig:
     """auto (tuned, from 1.0), auto_<initial value> or a fixed number"""
     policy_kwargs: dict[str, Any] = field(default_factory=dict)
     """net_arch and activation_fn of the networks"""
+
+
+@dataclass
+class SACConfig(SACKeys):
+    """``learner=sac``: stable-baselines3's SAC with the case's settings (supplement B.1)."""
+
+    _target_: str = "stable_baselines3.SAC"
+    policy: str = "MlpPolicy"
+    """SB3's policy class"""
     device: str = "cpu"
     """torch's device"""
     verbose: int = 0
@@ -331,6 +346,22 @@ class SbxSACConfig(SACConfig):
     updates_per_call: int = bounded(Bound(1, limits.MAX_UPDATES_PER_CALL, integer=True), 1)
     """gradient steps per jitted call: trains every updates_per_call × train_freq env steps,
     that many steps at once (SB3's update-to-data ratio)"""
+
+
+@dataclass
+class BatchedSACConfig(SACKeys):
+    """``learner=batched_sac`` (:class:`rmsprl.batched_sac.SeedBatchedSAC`): the seeds of a
+    multirun trained in lockstep groups, each seed SB3's SAC with these settings."""
+
+    _target_: str = "rmsprl.batched_sac.from_policy_kwargs"
+    tau: float = bounded(Bound(0, 1, low_open=True), 0.005)
+    """Polyak coefficient of the target critics"""
+    gradient_steps: int = bounded(Bound(1, limits.MAX_UPDATES_PER_CALL, integer=True), 1)
+    """gradient steps per jitted call: trains every gradient_steps × train_freq env steps,
+    that many steps at once (SB3's update-to-data ratio)"""
+    seed_axis: str = field(default="map", metadata={"check": _one_of("map", "vmap")})
+    """map: a seed learns bit-identically alone and in any group; vmap: faster training, a
+    seed's numbers depend on its group's width at float rounding"""
 
 
 # ------------------------------------------------------------------------- runner and evaluation
@@ -377,7 +408,7 @@ SCHEMAS: dict[str, dict[str, type]] = {
         "alp_gmm": ALPGMMTeacherConfig,
     },
     "env": {"gymnasium": EnvConfig, "two_door": TwoDoorEnvConfig},
-    "learner": {"sac": SACConfig, "sbx_sac": SbxSACConfig},
+    "learner": {"sac": SACConfig, "sbx_sac": SbxSACConfig, "batched_sac": BatchedSACConfig},
     "runner": {"curriculum": RunnerConfig},
     "evaluation": {"target_contexts": EvaluationConfig},
 }

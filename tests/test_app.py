@@ -253,7 +253,10 @@ def test_the_largest_seed_runs(compose_config, tmp_path):
             "case=nonexistent",
             "case: no option 'nonexistent'; allowed: halfcheetah, swimmer, two_door",
         ),
-        ("learner=nonexistent", "learner: no option 'nonexistent'; allowed: sac, sbx_sac"),
+        (
+            "learner=nonexistent",
+            "learner: no option 'nonexistent'; allowed: batched_sac, sac, sbx_sac",
+        ),
         ("teacher=magic", "teacher: no option 'magic'; allowed: alp_gmm, default, default_star"),
     ],
 )

@@ -24,7 +24,12 @@ EXPECTED = {
 }
 # Without the sbx extra the learner speedups are left out (CI installs it: there they count).
 if os.environ.get("CI") or importlib.util.find_spec("sbx") is not None:
-    EXPECTED |= {"learner_speedup_case1", "learner_speedup_case2", "seed_group_speedup_case1_n4"}
+    EXPECTED |= {
+        "learner_speedup_case1",
+        "learner_speedup_case2",
+        "seed_group_speedup_case1_n4",
+        "seed_group_speedup_case2_n4",
+    }
 
 
 def test_quick_bench_ends_with_every_figure_as_a_name_value_line():

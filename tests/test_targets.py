@@ -66,7 +66,7 @@ def test_a_target_in_the_runs_config_is_refused_before_anything_is_built(tmp_pat
 
 def test_the_allow_list_admits_the_projects_configs_and_can_be_lifted(compose_config, monkeypatch):
     for teacher in sorted(p.stem for p in (CONF / "teacher").glob("*.yaml")):
-        for learner in ("sac", "sbx_sac"):
+        for learner in ("sac", "sbx_sac", "batched_sac"):
             check_config(compose_config(f"teacher={teacher}", f"learner={learner}"))
     own = compose_config("+mapping.extra={_target_:my_package.Thing}")
     with pytest.raises(ConfigError, match="mapping.extra._target_: 'my_package.Thing' is not"):

@@ -1,0 +1,105 @@
+"""``hydra/launcher=seed_groups``: a multirun's seeds of one setting trained in one process.
+
+The jobs of a multirun that differ only in ``seed`` run as one seed group
+(:mod:`rmsprl.seed_group`) when their learner trains seeds in lockstep (``learner=batched_sac``);
+any other job runs alone, as Hydra's basic launcher runs it. ``n_jobs`` groups run at once, each
+in its own process (joblib's loky backend, as Hydra's joblib launcher); ``n_jobs=1`` runs them
+one after another in this process. What a group does is :mod:`rmsprl.seed_group_jobs`'s.
+"""
+
+# No `from __future__ import annotations`: Hydra loads plugin modules without sys.modules,
+# where dataclasses cannot resolve string annotations.
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from hydra.core.singleton import Singleton
+from hydra.core.utils import JobReturn, configure_log, filter_overrides, setup_globals
+from hydra.plugins.launcher import Launcher
+from hydra.types import HydraContext, TaskFunction
+from omegaconf import DictConfig, open_dict
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class SeedGroupsLauncherConf:
+    _target_: str = "hydra_plugins.rmsprl_seed_groups.seed_groups_launcher.SeedGroupsLauncher"
+    # Groups (or single jobs) at once, each in its own process; 1: one after another, here.
+    n_jobs: int = 1
+    # Seeds per group at most; a setting with more seeds runs as several groups.
+    max_seeds: int = 10
+
+
+ConfigStore.instance().store(
+    group="hydra/launcher", name="seed_groups", node=SeedGroupsLauncherConf, provider="rmsprl"
+)
+
+
+class SeedGroupsLauncher(Launcher):
+    def __init__(self, n_jobs: int = 1, max_seeds: int = 10) -> None:
+        for name, value in (("n_jobs", n_jobs), ("max_seeds", max_seeds)):
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise ValueError(f"hydra.launcher.{name}: must be an integer >= 1, got {value!r}")
+        self.n_jobs = n_jobs
+        self.max_seeds = max_seeds
+        self.config: DictConfig | None = None
+        self.task_function: TaskFunction | None = None
+        self.hydra_context: HydraContext | None = None
+
+    def setup(
+        self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig
+    ) -> None:
+        self.config = config
+        self.task_function = task_function
+        self.hydra_context = hydra_context
+
+    def launch(
+        self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int
+    ) -> Sequence[JobReturn]:
+        from rmsprl import seed_group_jobs
+
+        assert self.config is not None and self.hydra_context is not None
+        setup_globals()
+        configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
+        Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
+        configs = []
+        for idx, overrides in enumerate(job_overrides, start=initial_job_idx):
+            cfg = self.hydra_context.config_loader.load_sweep_config(self.config, list(overrides))
+            with open_dict(cfg):
+                cfg.hydra.job.id = f"{cfg.hydra.job.name}_{idx}"
+                cfg.hydra.job.num = idx
+            configs.append(cfg)
+        groups = seed_group_jobs.group_jobs(configs, self.max_seeds)
+        log.info("seed_groups is launching %d jobs as %d groups", len(configs), len(groups))
+        for group in groups:
+            seeds = [str(configs[i].seed) for i in group]
+            first = " ".join(filter_overrides(job_overrides[group[0]]))
+            log.info("\t%s : seeds %s", first, ", ".join(seeds))
+        args = [([configs[i] for i in group],) for group in groups]
+        if self.n_jobs == 1:
+            results = [self._run(*a, Singleton.get_state()) for a in args]
+        else:
+            from joblib import Parallel, delayed
+
+            state = Singleton.get_state()
+            results = Parallel(n_jobs=self.n_jobs, backend="loky")(
+                delayed(self._run)(*a, state) for a in args
+            )
+        returns: list[Any] = [None] * len(configs)
+        for group, group_returns in zip(groups, results, strict=True):
+            for i, ret in zip(group, group_returns, strict=True):
+                returns[i] = ret
+        return returns
+
+    def _run(self, configs: list[DictConfig], singleton_state: dict[Any, Any]) -> list[JobReturn]:
+        from rmsprl import seed_group_jobs
+
+        setup_globals()
+        Singleton.set_state(singleton_state)
+        assert self.hydra_context is not None and self.task_function is not None
+        return seed_group_jobs.run_group(configs, self.hydra_context, self.task_function)

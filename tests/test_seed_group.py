@@ -1,0 +1,230 @@
+"""Seed groups (rmsprl/seed_group.py, learner=batched_sac): each seed's run directory is a single
+run's, a seed learns the same alone and in any group, and a group resumes exactly."""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import REPO, compose_overrides, interrupt_after, metrics_rows, resumable
+
+pytest.importorskip("rmsprl.batched_sac", exc_type=ImportError)  # the sbx extra
+
+from rmsprl.__main__ import build_group, build_runner  # noqa: E402
+from rmsprl.checkpoint import latest_checkpoint  # noqa: E402
+from rmsprl.run_files import CHECKPOINTS_DIR, METRICS_FILE, read_metrics  # noqa: E402
+
+GROUP = [*resumable(4), "learner=batched_sac"]
+
+
+def configs(seeds, *extra):
+    return [compose_overrides(*GROUP, *extra, f"seed={s}") for s in seeds]
+
+
+def run_group(seeds, root: Path, *extra, writers=None):
+    dirs = [root / f"seed{s}" for s in seeds]
+    group = build_group(configs(seeds, *extra), dirs)
+    if writers is not None:
+        group.runs[0].writers.extend(writers)
+    group.run()
+    return dirs
+
+
+def test_a_seed_learns_the_same_alone_and_in_a_group(tmp_path):
+    """seed_axis=map (the default): seed 2 alone and seed 2 among 1, 2, 3 give the same rows,
+    and two groups of the same seeds the same everything."""
+    alone = run_group([2], tmp_path / "alone")
+    among = run_group([1, 2, 3], tmp_path / "among")
+    again = run_group([1, 2, 3], tmp_path / "again")
+    assert metrics_rows(alone[0]) == metrics_rows(among[1])
+    for first, second in zip(among, again, strict=True):
+        assert metrics_rows(first) == metrics_rows(second)
+    assert metrics_rows(among[0]) != metrics_rows(among[1])  # the seeds are not copies
+    rows = read_metrics(among[1] / METRICS_FILE)
+    assert [int(r) for r in rows["iteration"]] == [1, 2, 3, 4]
+    assert [int(s) for s in rows["env_steps"]] == [203, 406, 609, 812]
+    assert np.isfinite(rows["eval_success"][[1, 3]]).all()  # evaluated every 2 and at the end
+
+
+def test_the_run_directory_is_a_single_runs(tmp_path):
+    """Same files, same metrics columns, a policy.zip that SB3 loads, and the group's runner
+    recorded in run_config.yaml; no checkpoints left once finished."""
+    from stable_baselines3 import SAC
+
+    single = tmp_path / "single"
+    build_runner(compose_overrides(*resumable(4)), single).run()
+    (seeded,) = run_group([1], tmp_path / "group")
+    assert sorted(p.name for p in seeded.iterdir()) == sorted(p.name for p in single.iterdir())
+    assert (seeded / "metrics.csv").read_text().splitlines()[0] == (
+        (single / "metrics.csv").read_text().splitlines()[0]
+    )
+    assert not (seeded / CHECKPOINTS_DIR).exists()
+    assert "rmsprl.seed_group.SeedGroupRunner" in (seeded / "run_config.yaml").read_text()
+    model = SAC.load(seeded / "policy.zip", device="cpu")
+    obs = model.observation_space.sample()
+    action, _ = model.predict(obs, deterministic=True)
+    assert model.action_space.contains(action.astype(model.action_space.dtype))
+    teacher = json.loads((seeded / "teacher.json").read_text())
+    assert teacher == json.loads((seeded / "teacher.json").read_text()) and teacher
+
+
+def test_an_interrupted_group_resumes_to_the_same_rows(tmp_path):
+    reference = run_group([1, 2], tmp_path / "reference")
+    with pytest.raises(KeyboardInterrupt):
+        run_group([1, 2], tmp_path / "resumed", writers=interrupt_after(3))
+    resumed = [tmp_path / "resumed" / f"seed{s}" for s in (1, 2)]
+    # Interrupted after seed 1's row of iteration 3: both seeds' newest checkpoint is 2.
+    for run_dir in resumed:
+        names = sorted(p.name for p in (run_dir / CHECKPOINTS_DIR).iterdir())
+        assert names == ["iteration_000001", "iteration_000002"]
+    run_group([1, 2], tmp_path / "resumed")
+    for first, second in zip(reference, resumed, strict=True):
+        assert metrics_rows(first) == metrics_rows(second)
+        assert not (second / CHECKPOINTS_DIR).exists()
+
+
+def test_seeds_at_different_iterations_resume_together_or_apart(tmp_path):
+    """Seeds whose newest checkpoint is one iteration ahead join the others from the one before
+    when they still have it (seed 1), and run as a group of their own when they do not
+    (seed 3); the rows are those of the uninterrupted group."""
+
+    reference = run_group([1, 2, 3], tmp_path / "reference")
+    with pytest.raises(KeyboardInterrupt):
+        run_group([1, 2, 3], tmp_path / "resumed", writers=interrupt_after(4))
+    resumed = [tmp_path / "resumed" / f"seed{s}" for s in (1, 2, 3)]
+    # Seed 2 as if the kill came before its newest checkpoint was written.
+    shutil.rmtree(resumed[1] / CHECKPOINTS_DIR / "iteration_000003")
+    shutil.rmtree(resumed[2] / CHECKPOINTS_DIR / "iteration_000002")
+    run_group([1, 2, 3], tmp_path / "resumed")
+    for first, second in zip(reference, resumed, strict=True):
+        assert metrics_rows(first) == metrics_rows(second)
+
+
+def test_a_group_refuses_bad_input_before_writing(tmp_path):
+    from rmsprl.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="learner.batch_size"):
+        configs_ = configs([1], "learner.batch_size=0")
+        build_group(configs_, [tmp_path / "seed1"])
+    assert not (tmp_path / "seed1").exists()
+    cfgs = [*configs([1]), *configs([2], "teacher.epsilon=0.1")]
+    with pytest.raises(ConfigError, match="seed 2's config differs"):
+        build_group(cfgs, [tmp_path / "a", tmp_path / "b"])
+
+
+# ------------------------------------------------------------------ hydra/launcher=seed_groups
+
+LAUNCH = [o for o in resumable(6) if o != "runner.progress_bar=false"] + [
+    "runner.progress_bar=false",
+    "learner=batched_sac",
+]
+
+
+def multirun(sweep_dir: Path, seeds: str, *extra: str) -> list[str]:
+    return [
+        sys.executable,
+        "-m",
+        "rmsprl",
+        "-m",
+        *LAUNCH,
+        f"seed={seeds}",
+        f"hydra.sweep.dir={sweep_dir}",
+        *extra,
+    ]
+
+
+def seed_dirs(sweep_dir: Path) -> dict[int, Path]:
+    """The run directory of each seed of a multirun (``<case>/<teacher>/<budget>/seed<N>/…``)."""
+    found = {}
+    for path in sweep_dir.glob("two_door/rm_sprl/quick/seed*/*"):
+        found[int(path.parent.name.removeprefix("seed"))] = path
+    return found
+
+
+def launch(*args: str) -> subprocess.CompletedProcess:
+    done = subprocess.run(list(args), cwd=REPO, capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return done
+
+
+def test_seed_groups_launcher_matches_runs_one_by_one(tmp_path):
+    """The same multirun through hydra/launcher=seed_groups (one group of three) and through
+    Hydra's basic launcher (three groups of one): the same directories, the same rows; each
+    seed's log has its own seed's lines only."""
+    grouped = launch(*multirun(tmp_path / "grouped", "1,2,3", "hydra/launcher=seed_groups"))
+    assert "launching 3 jobs as 1 groups" in grouped.stdout + grouped.stderr
+    launch(*multirun(tmp_path / "basic", "1,2,3"))
+    grouped_dirs, basic_dirs = seed_dirs(tmp_path / "grouped"), seed_dirs(tmp_path / "basic")
+    assert sorted(grouped_dirs) == sorted(basic_dirs) == [1, 2, 3]
+    for seed in (1, 2, 3):
+        assert grouped_dirs[seed].name == basic_dirs[seed].name
+        assert metrics_rows(grouped_dirs[seed]) == metrics_rows(basic_dirs[seed])
+        log_text = (grouped_dirs[seed] / "rmsprl.log").read_text()
+        assert f"seed {seed} | iter    6/6" in log_text
+        assert not any(f"seed {other} | iter" in log_text for other in {1, 2, 3} - {seed})
+
+
+def test_a_ten_seed_group_resumes_after_sigkill_to_the_same_rows(tmp_path):
+    command = multirun(tmp_path / "killed", "range(1,11)", "hydra/launcher=seed_groups")
+    launch(*multirun(tmp_path / "reference", "range(1,11)", "hydra/launcher=seed_groups"))
+    reference = seed_dirs(tmp_path / "reference")
+    proc = subprocess.Popen(command, cwd=REPO, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 600
+    killed_dirs: dict[int, Path] = {}
+    while proc.poll() is None and time.time() < deadline:
+        killed_dirs = seed_dirs(tmp_path / "killed")
+        last = killed_dirs.get(10)
+        if last is not None and latest_checkpoint(last) is not None:
+            time.sleep(0.2)  # into the next iteration
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "the group ended before it could be killed"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert len(metrics_rows(killed_dirs[1])) < 6, "the group finished before it could be killed"
+    resumed = launch(*command)
+    assert "resuming seeds [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]" in resumed.stdout + resumed.stderr
+    for seed in range(1, 11):
+        assert metrics_rows(killed_dirs[seed]) == metrics_rows(reference[seed])
+
+
+def test_a_refused_seed_fails_alone(tmp_path):
+    """Seed 2's directory holds a run of another config: seed 2 is refused in one line and its
+    directory left as it was; seed 1 runs."""
+    launch(*multirun(tmp_path, "2", "teacher.epsilon=0.1"))
+    (other,) = seed_dirs(tmp_path).values()
+    before = (other / "metrics.csv").read_bytes()
+    target = other.parent / other.name.replace(",teacher.epsilon=0.1", "")
+    shutil.copytree(other, target)
+    shutil.rmtree(other)
+    before_config = (target / "run_config.yaml").read_bytes()
+    done = subprocess.run(
+        multirun(tmp_path, "1,2", "hydra/launcher=seed_groups"),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    output = done.stdout + done.stderr
+    assert "cannot resume" in output or "teacher.epsilon: 0.1 there, 0.05 here" in output, output
+    assert (target / "metrics.csv").read_bytes() == before
+    assert (target / "run_config.yaml").read_bytes() == before_config
+    finished = seed_dirs(tmp_path)[1]
+    assert len(metrics_rows(finished)) == 6
+
+
+def test_a_single_batched_run_resumes_like_a_single_run(tmp_path):
+    """``python -m rmsprl learner=batched_sac`` is a group of one with the single runner's
+    interface: interrupted after iteration 2's row, resumed, the rows of an uninterrupted run."""
+    from conftest import resumed_after_interruption
+
+    reference = build_runner(compose_overrides(*GROUP), tmp_path / "reference")
+    reference.run()
+    resumed_after_interruption(GROUP, tmp_path / "resumed", 2)
+    assert metrics_rows(tmp_path / "resumed") == metrics_rows(tmp_path / "reference")
