@@ -63,7 +63,8 @@ CASE ?= two_door
 RESULTS ?= results
 
 .PHONY: help install run test test-slow lint format clean sweeps sweep-report $(SWEEP_TARGETS) \
-	check-mapping tables table1 table2 table3 bench $(EXPERIMENTS) figures report
+	check-mapping tables table1 table2 table3 bench $(EXPERIMENTS) figures report \
+	learner-equivalence
 
 help:
 	@echo "make run ARGS='case=two_door teacher=rm_sprl budget=quick'   one curriculum run"
@@ -78,6 +79,7 @@ help:
 	@echo "make fig2 BUDGET=quick LAUNCHER=joblib   a figure/table from its runs: $(EXPERIMENTS)"
 	@echo "make figures     all of them;  make report   only re-aggregate what has finished"
 	@echo "make bench       every benchmark of bench/, all figures as name: value lines at the end"
+	@echo "make learner-equivalence   SB3 SAC vs the seed-batched SAC on Pendulum-v1, 5 seeds each"
 	@echo "                 (BENCH_ARGS=--quick: a smoke run of the scripts in under a minute)"
 
 install: $(INSTALLED)
@@ -148,6 +150,13 @@ report: install
 bench:
 	@$(MAKE) --no-print-directory install EXTRAS=$(TEST_EXTRAS)
 	cd bench && ../$(BIN)/python run_all.py $(BENCH_ARGS)
+
+# SB3's SAC and the seed-batched SAC (learner=batched_sac) on Pendulum-v1, 5 seeds each (about
+# 45 min on this 2-core machine), into docs/results/learner_equivalence/pendulum/.
+learner-equivalence:
+	@$(MAKE) --no-print-directory install EXTRAS=$(TEST_EXTRAS)
+	$(BIN)/python -m rmsprl.analysis.learner_equivalence pendulum \
+		--out docs/results/learner_equivalence/pendulum $(ARGS)
 
 clean:
 	rm -rf outputs multirun .pytest_cache .ruff_cache

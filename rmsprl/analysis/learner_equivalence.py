@@ -142,18 +142,27 @@ def _row(learner: str, seed: int, step: int, returns: np.ndarray) -> dict[str, A
     return {"learner": learner, "seed": seed, "env_steps": step, "eval_return": returns.mean()}
 
 
-def summarise(curves: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Per learner and seed the final return and the normalised area under the curve; per
-    learner their mean, std, min/median/max; Welch's test of the two learners on each."""
+# The curves a report shows, where present: evaluation first, then training on the curriculum.
+METRICS = {
+    "eval_return": "evaluation return",
+    "eval_success": "evaluation success",
+    "train_return": "training return (curriculum contexts)",
+    "train_success": "training success (curriculum contexts)",
+}
+
+
+def summarise(curves: pd.DataFrame, metric: str) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Per learner and seed the final value of ``metric`` and the normalised area under its
+    curve; per learner their mean, std, min/median/max; Welch's test of the two learners."""
     per_seed = []
-    for (learner, seed), run in curves.groupby(["learner", "seed"]):
+    for (learner, seed), run in curves.dropna(subset=[metric]).groupby(["learner", "seed"]):
         run = run.sort_values("env_steps")
         per_seed.append(
             {
                 "learner": learner,
                 "seed": seed,
-                "final": run.eval_return.iloc[-1],
-                "area": normalized_area(run.env_steps, run.eval_return),
+                "final": run[metric].iloc[-1],
+                "area": normalized_area(run.env_steps, run[metric]),
             }
         )
     seeds = pd.DataFrame(per_seed)
@@ -164,7 +173,7 @@ def summarise(curves: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
         for name, values in groups.items():
             rows.append(
                 {
-                    "measure": "final return" if measure == "final" else "area / span",
+                    "measure": f"final {METRICS[metric]}" if measure == "final" else "area / span",
                     "learner": LEARNERS[name],
                     "seeds": len(values),
                     "mean": values.mean(),
@@ -180,45 +189,65 @@ def summarise(curves: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
     return seeds, pd.DataFrame(rows)
 
 
-def plot(curves: pd.DataFrame, path: Path, title: str) -> None:
+def plot_metric(curves: pd.DataFrame, metric: str, ax: Any) -> Any:
+    """Per learner the mean of ``metric`` over seeds and its 95 % t-interval, on ``ax``."""
+    colors = {"sb3_sac": "tab:blue", "batched_sac": "tab:orange"}
+    for name, label in LEARNERS.items():
+        table = curves[curves.learner == name].dropna(subset=[metric]).groupby("env_steps")
+        mean, std, n = table[metric].mean(), table[metric].std(ddof=1), table[metric].count()
+        half = scipy_stats.t.ppf(0.975, np.maximum(n - 1, 1)) * std / np.sqrt(n)
+        style = LineStyle(label=f"{label}, n={int(n.max())}", color=colors[name], linestyle="-")
+        plot_band(mean.index, mean, mean - half, mean + half, style, ax=ax)
+    ax.set_xlabel("env steps per seed")
+    ax.set_ylabel(METRICS[metric])
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def metrics_of(curves: pd.DataFrame) -> list[str]:
+    return [m for m in METRICS if m in curves and curves[m].notna().any()]
+
+
+def report(curves: pd.DataFrame, out: Path, title: str, intro: str) -> str:
+    """The figure (one panel per metric) and the page's Markdown."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    colors = {"sb3_sac": "tab:blue", "batched_sac": "tab:orange"}
-    for name, label in LEARNERS.items():
-        table = curves[curves.learner == name].groupby("env_steps").eval_return
-        mean, std, n = table.mean(), table.std(ddof=1), table.count()
-        half = scipy_stats.t.ppf(0.975, np.maximum(n - 1, 1)) * std / np.sqrt(n)
-        style = LineStyle(label=f"{label}, n={int(n.max())}", color=colors[name], linestyle="-")
-        plot_band(mean.index, mean, mean - half, mean + half, style, ax=ax)
-    ax.set_xlabel("env steps per seed")
-    ax.set_ylabel("evaluation return (5 deterministic episodes)")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend()
+    metrics = metrics_of(curves)
+    cols = min(2, len(metrics))
+    rows = -(-len(metrics) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(6.0 * cols, 4.2 * rows), squeeze=False)
+    for metric, ax in zip(metrics, axes.flat, strict=False):
+        plot_metric(curves, metric, ax)
+    for ax in axes.flat[len(metrics) :]:
+        ax.set_visible(False)
+    axes[0][0].legend()
+    fig.suptitle(f"{title}: mean and 95 % t-interval over seeds")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(out / "equivalence.png", dpi=110)
     plt.close(fig)
+    page = f"# Learner equivalence: {title}\n\n{intro}\n\n![curves](equivalence.png)\n"
+    for metric in metrics:
+        seeds, table = summarise(curves, metric)
+        page += f"\n## {METRICS[metric]}\n\n{markdown_table(table)}\n\nPer seed:\n\n"
+        page += markdown_table(seeds) + "\n"
+    return page
 
 
-def report(curves: pd.DataFrame, out: Path, study_name: str, wall: dict[str, float]) -> str:
-    seeds, table = summarise(curves)
-    plot(curves, out / "equivalence.png", f"{study_name}: mean and 95 % t-interval over seeds")
-    timing = "".join(f"- {LEARNERS[k]}: {v:.0f} s of wall time\n" for k, v in wall.items())
-    return (
-        f"# Learner equivalence: {study_name}\n\n"
-        "SB3's SAC and the seed-batched SAC (`rmsprl/batched_sac.py`, `seed_axis=map`) with the "
-        f"settings of `conf/learner_study/{study_name}.yaml`. Rebuild: `python -m "
-        f"rmsprl.analysis.learner_equivalence {study_name} --no-run --out {out}`.\n\n"
-        "![evaluation return](equivalence.png)\n\n"
-        + markdown_table(table)
-        + "\n\nPer seed:\n\n"
-        + markdown_table(seeds)
-        + ("\n\n" + timing if timing else "\n")
-    )
+def read_app_runs(sweep_dirs: dict[str, Path]) -> pd.DataFrame:
+    """The metrics of the app's runs under each learner's sweep directory
+    (``<dir>/<case>/<teacher>/<budget>/seed<N>/…/metrics.csv``), as curves."""
+    from rmsprl.run_files import METRICS_FILE, read_rows
+
+    rows = []
+    for learner, root in sweep_dirs.items():
+        for path in sorted(Path(root).glob(f"*/*/*/seed*/**/{METRICS_FILE}")):
+            seed = int(next(p for p in path.parts if p.startswith("seed"))[4:])
+            for row in read_rows(path):
+                rows.append({"learner": learner, "seed": seed, **row})
+    return pd.DataFrame(rows)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -228,6 +257,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=None, help="default results/learner_<study>")
     parser.add_argument("--no-run", action="store_true", help="report an existing curves.csv")
     parser.add_argument(
+        "--runs",
+        nargs=2,
+        type=Path,
+        metavar=("SB3_SWEEP_DIR", "BATCHED_SWEEP_DIR"),
+        help="instead of a study: the app's runs of one setting with learner=sac and with "
+        "learner=batched_sac, under these two multirun directories",
+    )
+    parser.add_argument(
         "overrides",
         nargs="*",
         default=[],
@@ -235,16 +272,20 @@ def main(argv: list[str] | None = None) -> None:
     )
     args = parser.parse_intermixed_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    study = OmegaConf.merge(
-        OmegaConf.load(CONF_DIR / "learner_study" / f"{args.study}.yaml"),
-        OmegaConf.from_dotlist(args.overrides),
-    )
     out = args.out or Path("results") / f"learner_{args.study}"
     out.mkdir(parents=True, exist_ok=True)
-    wall: dict[str, float] = {}
-    record = out / "study.yaml"  # the settings the curves were made with, and the wall times
-    if not args.no_run:
+    record = out / "study.yaml"  # what the curves were made with, and the wall times
+    if args.runs is not None:
+        curves = read_app_runs(dict(zip(("sb3_sac", "batched_sac"), args.runs, strict=True)))
+        curves.to_csv(out / CURVES_FILE, index=False)
+        OmegaConf.save({"study": "app runs", "runs": [str(p) for p in args.runs]}, record)
+    elif not args.no_run:
+        study = OmegaConf.merge(
+            OmegaConf.load(CONF_DIR / "learner_study" / f"{args.study}.yaml"),
+            OmegaConf.from_dotlist(args.overrides),
+        )
         seeds = list(range(1, args.seeds + 1))
+        wall: dict[str, float] = {}
         start = time.perf_counter()
         rows = run_group(study, seeds)
         wall["batched_sac"] = time.perf_counter() - start
@@ -258,9 +299,24 @@ def main(argv: list[str] | None = None) -> None:
         OmegaConf.save({"study": args.study, "settings": study, "wall_s": wall}, record)
     made = OmegaConf.load(record)
     curves = pd.read_csv(out / CURVES_FILE)
-    page = report(curves, out, str(made.study), OmegaConf.to_container(made.wall_s))
-    settings = OmegaConf.to_yaml(made.settings).strip()
-    page += f"\nSettings (`study.yaml`):\n\n```yaml\n{settings}\n```\n"
+    if "settings" in made:
+        intro = (
+            "SB3's SAC and the seed-batched SAC (`rmsprl/batched_sac.py`, `seed_axis=map`) with "
+            f"the settings below (`conf/learner_study/{made.study}.yaml`). Rebuild: `python -m "
+            f"rmsprl.analysis.learner_equivalence {made.study} --no-run --out {out}`.\n\n"
+            + "".join(f"- {LEARNERS[k]}: {v:.0f} s of wall time\n" for k, v in made.wall_s.items())
+        )
+        title = str(made.study)
+    else:
+        intro = (
+            "The app's runs of one setting with `learner=sac` and `learner=batched_sac` "
+            f"(from {', '.join(made.runs)}). Rebuild: `python -m "
+            f"rmsprl.analysis.learner_equivalence --no-run --out {out}`."
+        )
+        title = "app runs"
+    page = report(curves, out, title, intro)
+    if "settings" in made:
+        page += f"\nSettings (`study.yaml`):\n\n```yaml\n{OmegaConf.to_yaml(made.settings)}```\n"
     (out / "README.md").write_text(page)
     log.info("wrote %s", out / "README.md")
 
