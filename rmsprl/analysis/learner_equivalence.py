@@ -265,6 +265,14 @@ def main(argv: list[str] | None = None) -> None:
         "learner=batched_sac, under these two multirun directories",
     )
     parser.add_argument(
+        "--title", default="app runs", help="with --runs: the setting, for the page's title"
+    )
+    parser.add_argument(
+        "--made-with",
+        default="",
+        help="with --runs: the commands that made the runs, for the page (Markdown)",
+    )
+    parser.add_argument(
         "overrides",
         nargs="*",
         default=[],
@@ -278,7 +286,12 @@ def main(argv: list[str] | None = None) -> None:
     if args.runs is not None:
         curves = read_app_runs(dict(zip(("sb3_sac", "batched_sac"), args.runs, strict=True)))
         curves.to_csv(out / CURVES_FILE, index=False)
-        OmegaConf.save({"study": "app runs", "runs": [str(p) for p in args.runs]}, record)
+        made = {
+            "study": args.title,
+            "runs": [str(p) for p in args.runs],
+            "made_with": args.made_with,
+        }
+        OmegaConf.save(made, record)
     elif not args.no_run:
         study = OmegaConf.merge(
             OmegaConf.load(CONF_DIR / "learner_study" / f"{args.study}.yaml"),
@@ -309,11 +322,11 @@ def main(argv: list[str] | None = None) -> None:
         title = str(made.study)
     else:
         intro = (
-            "The app's runs of one setting with `learner=sac` and `learner=batched_sac` "
-            f"(from {', '.join(made.runs)}). Rebuild: `python -m "
+            "The app's runs of one setting with `learner=sac` and `learner=batched_sac`, "
+            f"their metrics in `{CURVES_FILE}`. {made.made_with}\n\nRebuild this page: `python -m "
             f"rmsprl.analysis.learner_equivalence --no-run --out {out}`."
         )
-        title = "app runs"
+        title = str(made.study)
     page = report(curves, out, title, intro)
     if "settings" in made:
         page += f"\nSettings (`study.yaml`):\n\n```yaml\n{OmegaConf.to_yaml(made.settings)}```\n"
