@@ -18,7 +18,10 @@ BENCH_ARGS ?=
 SWEEPS := $(sort $(basename $(notdir $(wildcard sweeps/*.yaml))))
 SWEEP_TARGETS := $(addprefix sweep-,$(SWEEPS))
 # The budget of every run of the sweep: paper or quick (the grid's values win over both).
+# Paper-budget targets print their number of runs and an estimate of their cost and start
+# nothing until confirmed: CONFIRM=1.
 BUDGET ?= paper
+CONFIRM ?=
 # local (one run after another: Hydra's basic launcher), joblib (parallel on this machine),
 # submitit_local, slurm (conf/hydra/launcher/slurm.yaml), or seed_groups: the seeds of each
 # setting trained in one process, in lockstep (learner=batched_sac, JAX: the sbx extra;
@@ -77,6 +80,7 @@ help:
 	@echo "make check-mapping CASE=two_door   check the case's F and derive the smallest one"
 	@echo "make tables      Tables 1-3 of the supplement, rendered from conf/ (RESULTS=results)"
 	@echo "make fig2 BUDGET=quick LAUNCHER=joblib   a figure/table from its runs: $(EXPERIMENTS)"
+	@echo "                 (BUDGET=paper, the default, prints the runs' cost; CONFIRM=1 starts them)"
 	@echo "make figures     all of them;  make report   only re-aggregate what has finished"
 	@echo "make bench       every benchmark of bench/, all figures as name: value lines at the end"
 	@echo "make learner-equivalence   SB3 SAC vs the seed-batched SAC on Pendulum-v1, 5 seeds each"
@@ -120,7 +124,9 @@ sweeps:
 	@for s in $(SWEEPS); do echo "  sweep-$$s"; done
 
 $(SWEEP_TARGETS): sweep-%: install
-	$(BIN)/python -m rmsprl -m --config-dir sweeps --config-name $* budget=$(BUDGET) \
+	$(if $(filter paper,$(BUDGET)),$(BIN)/python -m rmsprl.analysis.cost sweep $* --seeds $(SEEDS) \
+		$(if $(CONFIRM),--confirm))
+	$(BIN)/python -m rmsprl -m --config-name $* budget=$(BUDGET) \
 		hydra/launcher=$(HYDRA_LAUNCHER) hydra/sweeper=$(SWEEPER) 'seed=range(1,$(shell expr $(SEEDS) + 1))' \
 		$(LAUNCHER_ARGS_$(LAUNCHER)) $(ARGS)
 
@@ -137,7 +143,8 @@ table1 table2 table3: install
 	$(BIN)/python -m rmsprl.analysis.tables $@ --out $(RESULTS)
 
 $(EXPERIMENTS): install
-	$(BIN)/python -m rmsprl.analysis.figures $@ --budget $(BUDGET) --seeds $(SEEDS) -- \
+	$(BIN)/python -m rmsprl.analysis.figures $@ --budget $(BUDGET) --seeds $(SEEDS) \
+		$(if $(CONFIRM),--confirm) -- \
 		hydra/launcher=$(HYDRA_LAUNCHER) $(LAUNCHER_ARGS_$(LAUNCHER)) $(ARGS)
 
 figures: $(EXPERIMENTS)

@@ -1,7 +1,11 @@
-"""Entry point: ``python -m rmsprl case=two_door teacher=rm_sprl budget=quick seed=1``.
+"""Entry point: ``python -m rmsprl case=two_door teacher=rm_sprl budget=quick seed=1`` (or the
+``rmsprl`` console script).
 
-Validate → instantiate everything → run → say where the results are. Nothing below this
-module reads the config object: the runner, teachers, envs and learner get plain objects.
+Validate → instantiate everything (:mod:`rmsprl.build`) → run → say where the results are.
+Nothing below this module reads the config object: the runner, teachers, envs and learner get
+plain objects. This module imports nothing heavy, so that a bad value is refused within a few
+seconds; torch, SB3, the envs and JAX come with :mod:`rmsprl.build`, once the config has
+passed the checks that need none of them.
 """
 
 from __future__ import annotations
@@ -13,142 +17,38 @@ import json
 import logging
 import os
 import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import hydra
-import torch
 from hydra._internal.utils import run_and_report
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import ConfigCompositionException, MissingConfigException
 from hydra.types import RunMode
-from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from rmsprl import atomic, hydra_run, run_directory, run_files, schema, targets
+from rmsprl import atomic, cli_help, hydra_run, run_directory, run_files, schema, targets
 from rmsprl.checkpoint import CheckpointError
-from rmsprl.config_errors import config_section, field_as_written, first_line
-from rmsprl.episodes import CurriculumWrapper
+from rmsprl.config_errors import field_as_written, first_line
 from rmsprl.errors import ConfigError, RunError, full_key
 from rmsprl.provenance import git_commit
 from rmsprl.run_directory import FINISHED, StartPlan
 from rmsprl.run_files import FAILURE_FILE, PROVENANCE_FILE
-from rmsprl.runner import CurriculumRunner
-from rmsprl.seed_group import OneSeedGroup, SeedGroupRunner, SeedRun
+
+if TYPE_CHECKING:
+    from rmsprl.runner import CurriculumRunner
+    from rmsprl.seed_group import OneSeedGroup
 
 log = logging.getLogger("rmsprl")
 
 # hydra.run.dir and hydra.sweep.subdir: a run's directory, laid out by rmsprl.run_files.
 OmegaConf.register_new_resolver("rmsprl_run_path", run_files.run_path, replace=True)
+# --help's text (conf/hydra/help/rmsprl.yaml).
+OmegaConf.register_new_resolver("rmsprl_help", cli_help.help_text, replace=True)
 # The schemas the config files extend (defaults: - /schema/<group>/<name>).
 schema.register_configs()
-
-
-def build_seed_run(
-    cfg: DictConfig, output_dir: str | Path
-) -> tuple[SeedRun, Callable[..., Any], Callable[..., Any]]:
-    """Every object of a run but its learner and runner, built from its config, and the
-    partials that build those two; raises :class:`ConfigError` on bad input.
-
-    Nothing is written to ``output_dir``.
-    """
-    with config_section(""):
-        targets.check_config(cfg)
-        schema.validate(cfg)
-    seed = cfg.seed
-    torch.set_num_threads(cfg.torch_threads)
-
-    with config_section("env"):
-        make_env = instantiate(cfg.env)
-        probe = make_env()
-    base = probe.unwrapped
-    context_space = base.context_space
-    with config_section("mapping"):
-        build_mapping = instantiate(cfg.mapping)
-    with config_section(""):  # the builders name the field at fault (case.mapping, mapping.probe)
-        mapping = build_mapping(env=base)
-    probe.close()
-    with config_section("case"):
-        gamma = float(cfg.case.gamma)
-        instantiate(cfg.case.initial)  # validated here, so that errors name case.initial
-        target = instantiate(cfg.case.target)
-    with config_section("teacher"):
-        teacher = instantiate(cfg.teacher)(context_space=context_space, mapping=mapping, seed=seed)
-    train_env = CurriculumWrapper(
-        make_env(), teacher.sample, mapping.machine, gamma, on_episode_end=teacher.on_episode_end
-    )
-    with config_section("learner"):
-        make_learner = instantiate(cfg.learner)
-    with config_section("evaluation"):
-        evaluator = instantiate(cfg.evaluation)(
-            make_env=make_env, target=target, context_space=context_space, gamma=gamma
-        )
-    with config_section("runner"):
-        make_runner = instantiate(cfg.runner)
-    run = SeedRun(
-        seed=seed,
-        teacher=teacher,
-        train_env=train_env,
-        evaluator=evaluator,
-        output_dir=Path(output_dir),
-        run_config=OmegaConf.to_container(cfg, resolve=True),
-    )
-    return run, make_learner, make_runner
-
-
-def groups_seeds(cfg: DictConfig) -> bool:
-    """Whether the config's runner runs seeds in lockstep groups (``learner=batched_sac``)."""
-    return issubclass(get_class(cfg.runner._target_), SeedGroupRunner)
-
-
-def build_group(cfgs: Sequence[DictConfig], output_dirs: Sequence[Path]) -> SeedGroupRunner:
-    """The seed group of ``cfgs`` (one per seed, equal but for ``seed``), each seed's run in
-    its directory of ``output_dirs``; raises :class:`ConfigError` on bad input (the field
-    named as in a single run's config)."""
-    return group_runner([build_seed_run(c, d) for c, d in zip(cfgs, output_dirs, strict=True)])
-
-
-def group_runner(
-    parts: Sequence[tuple[SeedRun, Callable[..., Any], Callable[..., Any]]],
-) -> SeedGroupRunner:
-    """The seed group of :func:`build_seed_run`'s answers for its seeds; raises
-    :class:`ConfigError` on a bad learner or runner setting."""
-    runs = [run for run, _, _ in parts]
-    _, make_learner, make_runner = parts[0]
-    env = runs[0].train_env
-    with config_section("learner"):
-        learner = make_learner(
-            observation_space=env.observation_space,
-            action_space=env.action_space,
-            n_seeds=len(runs),
-            seeds=[r.seed for r in runs],
-        )
-    with config_section("runner"):
-        return make_runner(runs, make_learner, learner=learner)
-
-
-def build_runner(cfg: DictConfig, output_dir: str | Path) -> CurriculumRunner | OneSeedGroup:
-    """Every object of a run, built from its config; raises :class:`ConfigError` on bad input.
-
-    Nothing is written to ``output_dir``. A seed-group runner (``learner=batched_sac``) runs
-    the one seed as a group of one.
-    """
-    if groups_seeds(cfg):
-        return OneSeedGroup(build_group([cfg], [Path(output_dir)]))
-    run, make_learner, make_runner = build_seed_run(cfg, output_dir)
-    with config_section("learner"):
-        learner = make_learner(env=run.train_env, seed=run.seed)
-    with config_section("runner"):
-        return make_runner(
-            learner=learner,
-            teacher=run.teacher,
-            train_env=run.train_env,
-            evaluator=run.evaluator,
-            output_dir=output_dir,
-            run_config=run.run_config,
-        )
 
 
 class RunFailed(Exception):
@@ -191,7 +91,10 @@ def check(cfg: DictConfig, output_dir: Path) -> tuple[CurriculumRunner | OneSeed
     Raises :class:`RunFailed` (exit code 2), see :func:`refusals`.
     """
     with refusals(cfg):
-        runner = build_runner(cfg, output_dir)
+        schema.check(cfg)
+        from rmsprl import build  # the heavy imports, only for a config that passed
+
+        runner = build.build_runner(cfg, output_dir)
         return runner, runner.plan()
 
 
@@ -278,7 +181,7 @@ def exclusive(output_dir: Path) -> Iterator[None]:
             fcntl.flock(lock, fcntl.LOCK_UN)
 
 
-@hydra.main(version_base=None, config_path="../conf", config_name="config")
+@hydra.main(version_base=None, config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> float:
     output_dir = Path(HydraConfig.get().runtime.output_dir)
     with exclusive(output_dir):

@@ -17,12 +17,16 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.logger import HParam, Logger
 from tqdm import tqdm
 
 from rmsprl.curriculum import CurriculumIteration
 
 log = logging.getLogger(__name__)
+
+# A KL to the target below this: the curriculum sits on the target (the teachers floor the KL
+# at 1e-8 when they divide by it).
+ON_TARGET_KL = 1e-6
 
 RowWriter = Callable[[dict[str, Any]], None]
 
@@ -100,6 +104,43 @@ class LoggerScalars:
         self.logger.dump(step=row["env_steps"])
 
 
+# The final numbers a run's TensorBoard hparams entry shows, as its curriculum/ scalars.
+HPARAM_METRICS = ("eval_success", "eval_return", "train_return", "kl_to_target")
+
+
+def write_hparams(logger: Logger, run_config: dict[str, Any], rows: Sequence[dict]) -> None:
+    """The run's hyperparameters (every scalar of its config, flattened: ``teacher.zeta``, lists
+    as text) and its final numbers as a TensorBoard hparams entry, so that the runs of a sweep
+    compare in TensorBoard's HPARAMS view (``tensorboard --logdir multirun/<sweep>``)."""
+    final: dict[str, float] = {}
+    for row in reversed(rows):  # each metric's last finite value
+        for name in HPARAM_METRICS:
+            value = row.get(name)
+            if name not in final and isinstance(value, int | float) and math.isfinite(value):
+                final[name] = float(value)
+    if not final:
+        return
+    hparams = {k: v for k, v in _flat_scalars(run_config).items() if not k.endswith("_target_")}
+    logger.record(
+        "hparams",
+        HParam(hparams, {f"curriculum/{k}": v for k, v in final.items()}),
+        exclude=("stdout", "log", "json", "csv"),
+    )
+    logger.dump(step=int(rows[-1]["env_steps"]))
+
+
+def _flat_scalars(node: Any, prefix: str = "") -> dict[str, bool | str | float]:
+    if isinstance(node, dict):
+        out: dict[str, bool | str | float] = {}
+        for key, value in node.items():
+            out.update(_flat_scalars(value, f"{prefix}{key}."))
+        return out
+    key = prefix[:-1]
+    if node is None or isinstance(node, list | tuple):
+        return {key: str(node)}
+    return {key: node if isinstance(node, bool | str | int | float) else str(node)}
+
+
 class IterationLog:
     """One log line per iteration: the distribution, the training and the evaluation numbers."""
 
@@ -109,6 +150,15 @@ class IterationLog:
 
     def write(self, row: dict[str, Any]) -> None:
         log.info(self.line(row))
+
+    @staticmethod
+    def _alpha(row: dict[str, Any]) -> str:
+        """α, or that the curriculum sits on its target: α = ζ·J / KL(ρ‖μ) grows without bound as
+        the KL reaches 0 (1e+08 and more), where only ζ·J, the objective's share, still says
+        anything."""
+        if row.get("kl_to_target", math.inf) < ON_TARGET_KL:
+            return "α n/a (on the target)"
+        return f"α {row['alpha']:.3g}"
 
     def line(self, row: dict[str, Any]) -> str:
         mean = ", ".join(f"{row[f'teacher_mean_{i}']:.2f}" for i in range(self.context_dim))
@@ -122,9 +172,7 @@ class IterationLog:
             parts.append(f"KL→target {row['kl_to_target']:.3g}")
         parts.append(f"train return {row['train_return']:.3g} ({row['n_episodes']} ep)")
         if "alpha" in row:
-            parts.append(
-                f"α {row['alpha']:.3g}" + ("" if row.get("update_ok") else " (update failed)")
-            )
+            parts.append(self._alpha(row) + ("" if row.get("update_ok") else " (update failed)"))
         if "eval_success" in row:
             parts.append(f"eval success {row['eval_success']:.2f} return {row['eval_return']:.3g}")
         return " | ".join(parts)

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from hydra.core.hydra_config import HydraConfig
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
@@ -25,6 +26,14 @@ def _writable_or_exit(field: str, directory: Path) -> None:
         sys.exit(2)
 
 
+def _directory(config: DictConfig, key: str) -> Path:
+    """``hydra.run.dir`` or ``hydra.sweep.dir`` resolved: the app's default directory reads
+    ``${hydra:runtime.choices...}``, which needs the HydraConfig that Hydra itself sets only
+    later, once the run starts; it is set here from the same config."""
+    HydraConfig.instance().set_config(config)
+    return Path(OmegaConf.select(config, key))
+
+
 class OutputDirectoryCheck(Callback):
     """Stop with one line, before Hydra creates it, if the run's directory cannot be written.
 
@@ -33,7 +42,7 @@ class OutputDirectoryCheck(Callback):
     """
 
     def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
-        _writable_or_exit("hydra.run.dir", Path(OmegaConf.select(config, "hydra.run.dir")))
+        _writable_or_exit("hydra.run.dir", _directory(config, "hydra.run.dir"))
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        _writable_or_exit("hydra.sweep.dir", Path(OmegaConf.select(config, "hydra.sweep.dir")))
+        _writable_or_exit("hydra.sweep.dir", _directory(config, "hydra.sweep.dir"))

@@ -33,6 +33,9 @@ log = logging.getLogger(__name__)
 
 # Keys that may change between a run and its resumption without changing its results.
 VOLATILE_KEYS = ("runner.progress_bar",)
+# A key that may grow between a run and its next start: the run then continues where it ended
+# (a finished run from the final checkpoint it keeps), to the new number of iterations.
+ITERATIONS_KEY = "runner.iterations"
 FRESH, RESUME, FINISHED = "fresh", "resume", "finished"
 
 
@@ -68,8 +71,25 @@ def comparable(config: dict[str, Any]) -> dict[str, Any]:
     return {
         k: MOVED_TARGETS.get(v, v) if k.endswith("._target_") and isinstance(v, str) else v
         for k, v in _flat(config).items()
-        if k not in VOLATILE_KEYS
+        if k not in VOLATILE_KEYS and k != ITERATIONS_KEY
     }
+
+
+def recorded_iterations(config: dict[str, Any]) -> int | None:
+    """The iterations a recorded config asked for (None in a config without a runner)."""
+    return _flat(config).get(ITERATIONS_KEY)
+
+
+def check_no_shrink(recorded: dict[str, Any], iterations: int, run_dir: Path, source: str) -> None:
+    """Refuse fewer iterations than ``recorded`` asked for: a run can grow, not shrink."""
+    before = recorded_iterations(recorded)
+    if before is not None and iterations < before:
+        raise ConfigError(
+            ITERATIONS_KEY,
+            f"{run_dir} holds a run of {before} iterations (recorded in {source}), and a run "
+            f"can grow, not shrink: got {iterations}; allowed: >= {before}, or another "
+            "hydra.run.dir",
+        )
 
 
 def holds_a_run(run_dir: Path) -> bool:
@@ -117,15 +137,19 @@ def plan_start(run_dir: Path, config: dict[str, Any], iterations: int) -> StartP
     saved = read_run_config(run_dir)
     if saved is not None:
         check_same_config(config, saved, run_dir, run_files.RUN_CONFIG_FILE)
+        check_no_shrink(saved, iterations, run_dir, run_files.RUN_CONFIG_FILE)
     try:
         marker, problem = run_files.read_marker(run_dir), None
     except run_files.MarkerError as err:
         marker, problem = None, str(err)
     if marker is not None:
         check_same_config(config, marker["config"], run_dir, run_files.MARKER_FILE)
+        check_no_shrink(marker["config"], iterations, run_dir, run_files.MARKER_FILE)
         problem = run_files.marker_problem(run_dir, marker)
+        if problem is None and marker["iterations"] == iterations:
+            return StartPlan(FINISHED)
         if problem is None:
-            return StartPlan(FINISHED)  # checkpoints left beside it are leftovers
+            return _grow(run_dir, config, int(marker["iterations"]), iterations)
     latest = latest_checkpoint(run_dir)
     if latest is not None:
         manifest = read_manifest(latest)  # JSON: compared before anything is unpickled
@@ -153,6 +177,24 @@ def plan_start(run_dir: Path, config: dict[str, Any], iterations: int) -> StartP
     return StartPlan(FRESH)
 
 
+def _grow(run_dir: Path, config: dict[str, Any], finished: int, iterations: int) -> StartPlan:
+    """A finished run of ``finished`` iterations asked for more: resume from its final
+    checkpoint (the one of its last iteration, which a finished run keeps)."""
+    latest = latest_checkpoint(run_dir)
+    if latest is None or read_manifest(latest)["iteration"] != finished:
+        raise CheckpointError(
+            str(run_dir),
+            f"finished at {finished} iterations and kept no checkpoint of its last one (it "
+            f"finished before rmsprl kept one), so it cannot grow to {iterations}; run it in "
+            "another hydra.run.dir, or delete the directory to start over",
+        )
+    check_same_config(
+        config, read_manifest(latest)["config"], run_dir, f"checkpoints/{latest.name}/manifest.json"
+    )
+    note = f"{run_dir}: the finished run grows from {finished} to {iterations} iterations"
+    return StartPlan(RESUME, read_checkpoint(latest), note=note)
+
+
 def prepare(run_dir: Path, plan: StartPlan, config: dict[str, Any], iterations: int) -> None:
     """Make ``run_dir`` ready for ``plan`` (an accepted start): tidy, record, or adopt."""
     for leftover in [
@@ -166,13 +208,14 @@ def prepare(run_dir: Path, plan: StartPlan, config: dict[str, Any], iterations: 
         if plan.adopt:
             run_files.write_marker(run_dir, iterations, config)
             log.info("%s: recorded its finished files in %s", run_dir, run_files.MARKER_FILE)
-        if checkpoint_root(run_dir).exists():
-            shutil.rmtree(checkpoint_root(run_dir))
-            log.info("removed the checkpoints a finished run had left")
+        for leftover in run_files.checkpoint_directories(run_dir)[:-1]:  # the final one stays
+            shutil.rmtree(leftover)
+            log.info("removed %s, a checkpoint a finished run had left", leftover.name)
         return
     # Not finished: no marker and no final file may stay from an earlier, broken finish.
     for name in (run_files.MARKER_FILE, *run_files.FINAL_FILES[1:]):
         (run_dir / name).unlink(missing_ok=True)
     atomic.fsync_path(run_dir)
-    if not (run_dir / run_files.RUN_CONFIG_FILE).exists():
+    saved = read_run_config(run_dir)
+    if saved is None or recorded_iterations(saved) != recorded_iterations(config):
         atomic.write_text(run_dir / run_files.RUN_CONFIG_FILE, OmegaConf.to_yaml(config))

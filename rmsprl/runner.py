@@ -14,7 +14,6 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
-import shutil
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -35,6 +34,7 @@ from rmsprl.callbacks import (
     LoggerScalars,
     ProgressBarCallback,
     RowWriter,
+    write_hparams,
 )
 from rmsprl.checkpoint import Checkpoint, latest_checkpoint, write_checkpoint
 from rmsprl.curriculum import CurriculumIteration, resumed_progress
@@ -209,26 +209,29 @@ class CurriculumRunner:
                 reset_num_timesteps=self.learner.num_timesteps == 0,
             )
             self._write_final_results(metrics)
+            write_hparams(logger, self.run_config, self.curriculum.rows)
         self.evaluator.close()
         log.info("results in %s", self.output_dir)
         return self.curriculum.rows
 
     def _write_final_results(self, metrics: MetricsWriter) -> None:
-        """The final files, each atomically, then the marker that makes the run finished, then
-        the checkpoints go. A kill or a full disk before the marker leaves an unfinished run
-        that resumes from its last checkpoint; after it, a finished one."""
+        """The final files, each atomically, and the final checkpoint (the only one that stays:
+        a larger ``runner.iterations`` continues from it), then the marker that makes the run
+        finished. A kill or a full disk before the marker leaves an unfinished run that resumes
+        from its last checkpoint; after it, a finished one."""
         metrics.rewrite(self.curriculum.rows)
         with atomic.writing(self.policy_path), atomic.replacing(self.policy_path) as tmp:
             self.learner.save(tmp, exclude=["replay_buffer"])
         with atomic.writing(self.teacher_path):
             atomic.write_text(self.teacher_path, json.dumps(self.teacher.state_dict(), indent=1))
+        self.checkpoint(keep=1)
         with atomic.writing(self.output_dir / run_files.MARKER_FILE):
             run_files.write_marker(self.output_dir, self.iterations, self.run_config)
-        # Finished: the final policy, teacher and metrics are what stays.
-        shutil.rmtree(self.output_dir / run_files.CHECKPOINTS_DIR, ignore_errors=True)
 
-    def checkpoint(self) -> Path:
-        """Write a checkpoint of the whole run as it stands (called between SB3 rollouts)."""
+    def checkpoint(self, keep: int | None = None) -> Path:
+        """Write a checkpoint of the whole run as it stands (called between SB3 rollouts, and
+        once SB3's ``learn`` has returned), keeping the newest ``keep`` (default
+        ``keep_checkpoints``)."""
         state = {
             "env": self.learner.get_env(),
             "teacher": self.teacher.state_dict(),
@@ -244,7 +247,7 @@ class CurriculumRunner:
                 self.learner,
                 state,
                 self.run_config,
-                keep=self.keep_checkpoints,
+                keep=self.keep_checkpoints if keep is None else keep,
             )
 
     def _write_errors(self, path: Path | None = None) -> contextlib.AbstractContextManager:

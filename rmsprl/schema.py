@@ -4,10 +4,13 @@ Every group's YAML file extends its schema (``defaults: - /schema/<group>/<name>
 Hydra types the group's node as it composes it: a key that is not in the schema, or a value
 of the wrong type given on the command line, is refused before any work. :func:`validate`
 checks what composing cannot: values read through interpolations (``${case.gamma}``, typed
-only when read), keys added with ``+``, finiteness, and the ranges of the keys whose objects do
-not check them (SB3's SAC, ``gymnasium.make``) and of the top-level keys (upper bounds from
-:mod:`rmsprl.limits`), each a field's ``bound``. The other ranges are checked by the objects'
-constructors. A user's own group option without a schema is left to its constructor's checks.
+only when read), keys added with ``+``, finiteness, and the ranges of the scalar keys (upper
+bounds from :mod:`rmsprl.limits`), each a field's ``bound``; it imports no env, learner or
+torch, so that the app refuses such a value within seconds (:func:`check`). The ranges that
+need an object (a context inside the env's space, a map F for the env's reward machine, two
+keys at once) are checked by the objects' constructors, which also check the scalar ranges
+again for callers from Python. A user's own group option without a schema is left to its
+constructor's checks.
 
 Each field's one-line documentation is the string below it (as cleanrl's ``Args``);
 :func:`field_docs` reads it back.
@@ -28,8 +31,8 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from rmsprl import CONF_DIR, limits
-from rmsprl.config_errors import first_line
+from rmsprl import CONF_DIR, limits, targets
+from rmsprl.config_errors import config_section, first_line
 from rmsprl.errors import ConfigError, full_key
 
 
@@ -86,6 +89,8 @@ def nested(schema: type) -> Any:
 
 
 _POSITIVE = Bound(0, math.inf, low_open=True)
+_NON_NEGATIVE = Bound(0, math.inf)
+_ITERATION_COUNT = Bound(0, limits.MAX_ITERATIONS, integer=True)
 _DISCOUNT = Bound(0, 1, low_open=True)
 
 
@@ -124,19 +129,19 @@ class SelfPacedTeacherConfig:
     """μ, the distribution the curriculum moves to"""
     estimator: str = MISSING
     """episode (SPDL), intermediate (its per-transition variant) or rm (Ĵ_RM)"""
-    epsilon: float = MISSING
+    epsilon: float = bounded(_POSITIVE)
     """ε, the trust region's bound on the KL of one update"""
-    zeta: float = MISSING
+    zeta: float = bounded(_NON_NEGATIVE)
     """ζ, α's share of the expected return"""
-    k_alpha: int = MISSING
+    k_alpha: int = bounded(_ITERATION_COUNT)
     """K_α, the updates with α = 0 before α follows the return"""
-    k_offset: int = MISSING
+    k_offset: int = bounded(_ITERATION_COUNT)
     """K_OFFSET, the iterations before the first update"""
     sigma_lb: list[float] = MISSING
     """σ_LB, the lower bound on each coordinate's std while the KL to μ exceeds kl_lb"""
-    kl_lb: float = MISSING
+    kl_lb: float = bounded(_NON_NEGATIVE)
     """D_KL-LB, the KL to μ below which σ_LB no longer holds"""
-    gamma: float = MISSING
+    gamma: float = bounded(_DISCOUNT)
     """the discount of the returns the teacher estimates"""
     optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
     """the constrained update's optimiser"""
@@ -144,7 +149,7 @@ class SelfPacedTeacherConfig:
     """how α reads the return: clip (max(0, ·)) or abs (|·|)"""
     alpha_discount: bool = True
     """α's numerator is γ · mean return (true) or the mean return (false)"""
-    alpha_max: float | None = None
+    alpha_max: float | None = bounded(Bound(0, math.inf, low_open=True, nullable=True), None)
     """an upper bound on α, or null"""
     alpha_offset: str = "after_k_alpha"
     """after_k_alpha or at_k_alpha: the update from which α > 0"""
@@ -373,13 +378,13 @@ class RunnerConfig:
 
     _target_: str = "rmsprl.runner.CurriculumRunner"
     _partial_: bool = True
-    n_step: int = MISSING
+    n_step: int = bounded(Bound(1, limits.MAX_N_STEP, integer=True))
     """env steps per curriculum iteration (set by the budget)"""
-    iterations: int = MISSING
+    iterations: int = bounded(Bound(1, limits.MAX_ITERATIONS, integer=True))
     """curriculum iterations (set by the budget)"""
-    eval_every: int = MISSING
+    eval_every: int = bounded(Bound(1, math.inf, integer=True))
     """evaluate the policy every this many iterations (and after the last)"""
-    keep_checkpoints: int = 2
+    keep_checkpoints: int = bounded(Bound(1, limits.MAX_KEEP_CHECKPOINTS, integer=True), 2)
     """checkpoints kept in <run>/checkpoints (one per iteration boundary)"""
     progress_bar: bool = True
     """show a progress bar"""
@@ -391,7 +396,7 @@ class EvaluationConfig:
 
     _target_: str = "rmsprl.evaluation.Evaluator"
     _partial_: bool = True
-    episodes: int = MISSING
+    episodes: int = bounded(Bound(1, limits.MAX_EVAL_EPISODES, integer=True))
     """evaluation episodes, one per fixed context drawn from the target"""
     seed: int = MISSING
     """the seed of those contexts: the same set for every method and seed"""
@@ -423,12 +428,20 @@ def register_configs() -> None:
             store.store(group=f"schema/{group}", name=name, node=schema)
 
 
-def compose_config(overrides: Sequence[str] = (), job_name: str | None = None) -> DictConfig:
-    """The app's config (``conf/config.yaml``) with ``overrides``, composed as
-    ``python -m rmsprl`` composes it, outside the app (reports, tools, tests)."""
+def compose_config(
+    overrides: Sequence[str] = (),
+    job_name: str | None = None,
+    config_name: str = "config",
+    return_hydra_config: bool = False,
+) -> DictConfig:
+    """The app's config (``conf/config.yaml``, or a sweep file's ``config_name``) with
+    ``overrides``, composed as ``python -m rmsprl`` composes it, outside the app (reports,
+    tools, tests)."""
     register_configs()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None, job_name=job_name):
-        return compose("config", overrides=list(overrides))
+        return compose(
+            config_name, overrides=list(overrides), return_hydra_config=return_hydra_config
+        )
 
 
 def field_docs(schema: type) -> dict[str, str]:
@@ -480,6 +493,14 @@ def _check_finite(where: str, value: Any) -> None:
             _check_finite(where, item)
     elif isinstance(value, float) and not math.isfinite(value):
         raise ConfigError(where, f"must be a finite number, got {value}")
+
+
+def check(cfg: DictConfig) -> None:
+    """Every check of a run's config that needs no env, learner or torch: each ``_target_`` on
+    the allow-list and each value the schema's; raises one :class:`ConfigError`."""
+    with config_section(""):
+        targets.check_config(cfg)
+        validate(cfg)
 
 
 def validate(cfg: DictConfig) -> None:

@@ -29,7 +29,6 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
-import shutil
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -42,7 +41,7 @@ from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
 from rmsprl import atomic, run_files
-from rmsprl.callbacks import IterationLog, LoggerScalars, RowWriter
+from rmsprl.callbacks import IterationLog, LoggerScalars, RowWriter, write_hparams
 from rmsprl.checkpoint import (
     Checkpoint,
     checkpoint_root,
@@ -104,6 +103,13 @@ class _SeedFiles:
             with np.load(path) as data:
                 state.update({name: data[name] for name in data.files})
         return state
+
+
+def read_seed_state(checkpoint: Checkpoint) -> dict[str, np.ndarray]:
+    """A seed's learner state from one of its checkpoints, for
+    :meth:`rmsprl.batched_sac.SeedBatchedSAC.load_seed_state_dicts` (``rmsprl-play`` reads
+    a seed group's checkpoints with it)."""
+    return _SeedFiles.load(checkpoint)
 
 
 @dataclass
@@ -335,7 +341,7 @@ class SeedGroupRunner:
             for m in members:
                 self._checkpoint(m)
 
-    def _checkpoint(self, m: _Member) -> Path:
+    def _checkpoint(self, m: _Member, keep: int | None = None) -> Path:
         state = {
             "env": m.env,
             "obs": m.obs,
@@ -351,13 +357,13 @@ class SeedGroupRunner:
                 files,
                 state,
                 m.run.run_config,
-                keep=self.keep_checkpoints,
+                keep=self.keep_checkpoints if keep is None else keep,
             )
 
     def _write_final_results(self, m: _Member) -> None:
         """As :meth:`rmsprl.runner.CurriculumRunner._write_final_results`: the final files,
-        each atomically, then the marker, then the checkpoints go. ``policy.zip`` is the seed's
-        networks as an SB3 SAC model (``SAC.load`` reads it)."""
+        each atomically, and the final checkpoint, then the marker. ``policy.zip`` is the
+        seed's networks as an SB3 SAC model (``SAC.load`` reads it)."""
         out = m.run.output_dir
         m.metrics.rewrite(m.curriculum.rows)
         policy = out / run_files.POLICY_FILE
@@ -366,9 +372,10 @@ class SeedGroupRunner:
         teacher = out / run_files.TEACHER_FILE
         with atomic.writing(teacher):
             atomic.write_text(teacher, json.dumps(m.run.teacher.state_dict(), indent=1))
+        self._checkpoint(m, keep=1)
         with atomic.writing(out / run_files.MARKER_FILE):
             run_files.write_marker(out, self.iterations, m.run.run_config)
-        shutil.rmtree(out / run_files.CHECKPOINTS_DIR, ignore_errors=True)
+        write_hparams(m.logger, m.run.run_config, m.curriculum.rows)
 
     @contextlib.contextmanager
     def _write_errors_of(self, members: list[_Member]) -> Iterator[None]:

@@ -3,7 +3,7 @@
 ``python -m rmsprl -m learner=batched_sac seed=range(1,11) hydra/launcher=seed_groups`` hands
 the launcher one job per seed. :func:`group_jobs` puts the jobs whose configs differ only in
 ``seed`` into one group (at most ``max_seeds`` each) when their runner trains seeds in lockstep
-(:func:`rmsprl.__main__.groups_seeds`); every other job is a group of its own, run as the
+(:func:`rmsprl.build.groups_seeds`); every other job is a group of its own, run as the
 basic launcher runs it. :func:`run_group` runs one group as ``python -m rmsprl`` runs one job,
 for each of its seeds: the same checks and one-line refusals (a refused seed fails alone, the
 others run), the run directory's lock, Hydra's metadata, the log file (each seed's
@@ -28,7 +28,7 @@ from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 
 from rmsprl import __main__ as app
-from rmsprl import hydra_run
+from rmsprl import build, hydra_run
 from rmsprl.errors import RunError
 from rmsprl.run_directory import plan_start
 from rmsprl.seed_group import SeedRun
@@ -43,7 +43,7 @@ def group_jobs(configs: Sequence[DictConfig], max_seeds: int) -> list[list[int]]
     groups: dict[str, list[int]] = {}
     for i, cfg in enumerate(configs):
         task = _task_config(cfg)
-        if app.groups_seeds(task):
+        if build.groups_seeds(task):
             setting = OmegaConf.to_container(task, resolve=True)
             setting.pop("seed")
             key = json.dumps(setting, sort_keys=True, default=str)
@@ -61,7 +61,7 @@ def run_group(
     configs: Sequence[DictConfig], hydra_context: HydraContext, task_function: TaskFunction
 ) -> list[JobReturn]:
     """Run one group of jobs (:func:`group_jobs`); one JobReturn per job, in order."""
-    if len(configs) == 1 and not app.groups_seeds(_task_config(configs[0])):
+    if len(configs) == 1 and not build.groups_seeds(_task_config(configs[0])):
         return [
             run_job(
                 hydra_context=hydra_context,
@@ -97,7 +97,7 @@ def _run_accepted(jobs: list[_Job], stack: contextlib.ExitStack) -> None:
         app.log_start(job.task, job.output_dir, job.task.runner.iterations, job.task.runner.n_step)
     try:
         with app.refusals(jobs[0].task):
-            group = app.group_runner([job.parts for job in jobs])
+            group = build.group_runner([job.parts for job in jobs])
         results = group.run([job.plan for job in jobs])
     except app.RunFailed as err:  # cannot happen to configs checked one by one, but for a bug
         for job in jobs:
@@ -160,7 +160,7 @@ class _Job:
         self.activate()
         try:
             with app.refusals(self.task):
-                self.parts = app.build_seed_run(self.task, self.output_dir)
+                self.parts = build.build_seed_run(self.task, self.output_dir)
                 self.plan = plan_start(
                     self.output_dir, self.run.run_config, self.task.runner.iterations
                 )

@@ -8,10 +8,10 @@ import pytest
 import torch
 from omegaconf import DictConfig
 
-from rmsprl import CONF_DIR as CONF
+from rmsprl import CONF_DIR as CONF  # noqa: F401  (the tests import it from here)
 from rmsprl import schema
 
-REPO = CONF.parent
+REPO = Path(__file__).resolve().parent.parent
 
 # A budget far below `quick`: a few hundred env steps, for smoke runs of the whole app.
 TINY = [
@@ -84,7 +84,7 @@ def interrupt_after(iteration: int, fault=KeyboardInterrupt):
 def resumed_after_interruption(overrides: list[str], run_dir: Path, iteration: int) -> list[dict]:
     """Run the app's config with ``overrides`` on ``run_dir``, interrupt it after iteration
     ``iteration``'s row, start it again; returns the resumed run's rows."""
-    from rmsprl.__main__ import build_runner
+    from rmsprl.build import build_runner
 
     runner = build_runner(compose_overrides(*overrides), run_dir)
     with pytest.raises(KeyboardInterrupt):

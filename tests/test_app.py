@@ -13,12 +13,13 @@ import pytest
 from conftest import CONF, TINY, run_app
 
 from rmsprl import run_files
-from rmsprl.__main__ import RunFailed, build_runner, check
+from rmsprl.__main__ import RunFailed, check
+from rmsprl.build import build_runner
 from rmsprl.run_files import TIMING_COLUMNS, metric_columns
 from rmsprl.teachers import ALPGMMTeacher, DefaultTeacher, GoalGANTeacher, SelfPacedTeacher
 
 TEACHERS = sorted(p.stem for p in (CONF / "teacher").glob("*.yaml"))
-REPO = CONF.parent
+REPO = Path(__file__).resolve().parent.parent
 
 
 def test_every_teacher_option_is_tested():
@@ -134,8 +135,8 @@ def comparable(rows: list[dict]) -> list[dict]:
 @pytest.mark.parametrize(
     ("override", "expected"),
     [
-        ("teacher.epsilon=0", "teacher.epsilon: must be > 0"),
-        ("teacher.zeta=-1", "teacher.zeta: must be >= 0"),
+        ("teacher.epsilon=0", "teacher.epsilon: must be a finite number > 0, got 0"),
+        ("teacher.zeta=-1", "teacher.zeta: must be a finite number >= 0, got -1"),
         ("teacher.sigma_lb=[0.1]", "teacher.sigma_lb: must be 2 values"),
         ("case.target.mean=[9.0,0.0]", "case.target.mean: [9.0, 0.0] lies outside"),
         ("case.initial.mean=[0.0]", "case.initial.covariance: must be 1x1"),
@@ -143,7 +144,7 @@ def comparable(rows: list[dict]) -> list[dict]:
             "case.target.covariance=[[1.0,2.0],[2.0,1.0]]",
             "case.target.covariance: must be positive",
         ),
-        ("runner.n_step=0", "runner.n_step: must be an integer >= 1"),
+        ("runner.n_step=0", "runner.n_step: must be an integer in [1, 10000000], got 0"),
         ("seed=abc", "seed: must be an integer"),
         ("case.initial.mean=[9.0,0.0]", "case.initial.mean: [9.0, 0.0] lies outside"),
         ("teacher.epsilon=abc", "teacher.epsilon: Value 'abc' of type 'str' could not be"),
@@ -153,14 +154,14 @@ def comparable(rows: list[dict]) -> list[dict]:
         ("case.target.mean=[a,0.0]", "case.target.mean[0]: Value 'a' of type 'str'"),
         ("learner.batch_size=big", "learner.batch_size: Value 'big' of type 'str' could not"),
         ("env.product=maybe", "env.product: Value 'maybe' is not a valid bool"),
-        ("teacher.k_alpha=-1", "teacher.k_alpha: must be an integer >= 0"),
-        ("evaluation.episodes=0", "evaluation.episodes: must be an integer >= 1"),
+        ("teacher.k_alpha=-1", "teacher.k_alpha: must be an integer in [0, 100000], got -1"),
+        ("evaluation.episodes=0", "evaluation.episodes: must be an integer in [1, 10000], got 0"),
         ("case.mapping={0-1:[5]}", "case.mapping.context_mapping[(0, 1)]: index 5 out of range"),
         ("case.mapping={0-1:[0]}", "case.mapping.context_mapping: no entry for (0, 0)"),
         ("env.action_map=diagonal", "env.action_map: got 'diagonal'; allowed: equal_bins, rounded"),
         ("env.box.y=[25,32]", "env.box: got {'x': [10, 15], 'y': [25, 32]}; allowed:"),
         ("teacher.warmup_episodes=all", "teacher.warmup_episodes: got 'all'; allowed: drop, keep"),
-        ("teacher.alpha_max=-1", "teacher.alpha_max: must be > 0 or null"),
+        ("teacher.alpha_max=-1", "teacher.alpha_max: must be a finite number > 0 or null"),
     ],
 )
 def test_bad_values_stop_with_one_line(tmp_path, override, expected):
@@ -202,12 +203,12 @@ BAD_VALUES = [
     ("teacher.epsilon=inf", "teacher.epsilon: must be a finite number, got inf"),
     ("learner.batch_size=0", "learner.batch_size: must be an integer in [1, 65536], got 0"),
     ("learner.buffer_size=0", "learner.buffer_size: must be an integer in [1, 10000000], got 0"),
-    ("runner.n_step=1000000000000", "runner.n_step: must be an integer <= 10000000, got"),
+    ("runner.n_step=1000000000000", "runner.n_step: must be an integer in [1, 10000000], got"),
     (
         "runner.n_step=1000000 runner.iterations=1000",
         "runner.n_step: n_step x iterations must be <= 100000000 env steps, got",
     ),
-    ("evaluation.episodes=1000000000", "evaluation.episodes: must be an integer <= 10000, got"),
+    ("evaluation.episodes=1000000000", "evaluation.episodes: must be an integer in [1, 10000]"),
     ("case.gamma=1.5", "case.gamma: must be a number in (0, 1], got 1.5"),
     ("case.sac.batch_size=0", "case.sac.batch_size: must be an integer in [1, 65536], got 0"),
     ("case.self_paced.epsilon=inf", "case.self_paced.epsilon: must be a finite number, got inf"),
@@ -281,3 +282,71 @@ def test_the_app_runs_in_the_directory_run_files_names(tmp_path, multirun):
             tmp_path / "outputs", "swimmer", "spdl", "quick", seed, overrides
         )
         assert (where / run_files.FAILURE_FILE).is_file(), result.stderr
+
+
+# Values the app refuses before it imports torch, SB3, JAX or a MuJoCo env (issue 19): the
+# schema's checks, which need no object built.
+REFUSED_BEFORE_HEAVY_IMPORTS = [
+    "runner.iterations=-3",
+    "runner.n_step=0",
+    "teacher.k_offset=-3",
+    "teacher.epsilon=0",
+    "evaluation.episodes=0",
+    "learner.batch_size=0",
+    "seed=-1",
+    "case=halfcheetah runner.eval_every=0",
+]
+HEAVY_MODULES = ("torch", "stable_baselines3", "jax", "mujoco", "sklearn", "scipy.optimize")
+
+
+@pytest.mark.parametrize("overrides", REFUSED_BEFORE_HEAVY_IMPORTS)
+def test_a_bad_value_is_refused_before_the_heavy_imports(tmp_path, overrides):
+    # Which heavy modules were imported, printed at exit (the refusal exits with code 2).
+    script = (
+        "import atexit, sys\n"
+        f"heavy = {HEAVY_MODULES!r}\n"
+        "atexit.register(lambda: print('imported:', [m for m in heavy if m in sys.modules]))\n"
+        f"sys.argv = ['rmsprl', 'hydra.run.dir={tmp_path / 'run'}', *{overrides.split()!r}]\n"
+        "from rmsprl.__main__ import cli\n"
+        "cli()\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=120
+    )
+    output = result.stdout + result.stderr
+    assert result.returncode == 2, output
+    assert "invalid config: " in output
+    assert "imported: []" in result.stdout, output
+
+
+def hparams_of(run_dir: Path) -> tuple[dict, list[str]]:
+    """The hparams entry of a run's TensorBoard events: its hyperparameters and metric tags."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    from tensorboard.plugins.hparams import plugin_data_pb2
+
+    events = EventAccumulator(str(run_dir / "tensorboard"))
+    events.Reload()
+    content = events.PluginTagToContent("hparams")
+    start = plugin_data_pb2.HParamsPluginData.FromString(content["_hparams_/session_start_info"])
+    experiment = plugin_data_pb2.HParamsPluginData.FromString(content["_hparams_/experiment"])
+    values = {}
+    for key, value in start.session_start_info.hparams.items():
+        kind = value.WhichOneof("kind")
+        values[key] = getattr(value, kind)
+    return values, [m.name.tag for m in experiment.experiment.metric_infos]
+
+
+@pytest.mark.parametrize("learner", ["sac", "batched_sac"])
+def test_a_finished_run_writes_its_hyperparameters_and_final_numbers_to_tensorboard(
+    tmp_path, learner
+):
+    if learner == "batched_sac":
+        pytest.importorskip("rmsprl.batched_sac", exc_type=ImportError)
+    run_dir = tmp_path / "run"
+    result = run_app(*TINY, f"learner={learner}", "teacher.zeta=0.5", run_dir=run_dir)
+    assert result.returncode == 0, result.stderr
+    values, metrics = hparams_of(run_dir)
+    assert values["teacher.zeta"] == 0.5 and values["seed"] == 1
+    assert values["runner.n_step"] == 200 and values["env.product"] == 1  # a bool, as a number
+    assert values["learner.policy_kwargs.net_arch"] == "[64, 64]"
+    assert "curriculum/eval_success" in metrics and "curriculum/eval_return" in metrics

@@ -6,9 +6,8 @@ import os
 import subprocess
 import sys
 
-from conftest import CONF
+from conftest import REPO
 
-REPO = CONF.parent
 sys.path.insert(0, str(REPO / "bench"))
 
 from common import parse_lines  # noqa: E402  (bench/ is no package)

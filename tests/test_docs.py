@@ -2,9 +2,8 @@
 
 import re
 
-from conftest import CONF
+from conftest import REPO
 
-REPO = CONF.parent
 TOP_LEVEL = ("rmsprl/", "conf/", "docs/", "sweeps/", "tests/", "bench/", ".ci/")
 # Registered env ids look like paths (rmsprl/TwoDoor-v0) and are not files.
 ENV_ID = re.compile(r"-v\d+$")

@@ -3,6 +3,8 @@ products, the report."""
 
 from __future__ import annotations
 
+import re
+import shlex
 from pathlib import Path
 
 import numpy as np
@@ -155,6 +157,28 @@ def test_make_target_launches_its_runs_then_reuses_them(tmp_path, monkeypatch):
     stamps = {r.path: (r.path / "metrics.csv").stat().st_mtime_ns for r in found}
     assert main([*argv, "--", *TINY]) == 0
     assert {p: (p / "metrics.csv").stat().st_mtime_ns for p in stamps} == stamps
+
+    # The section's "Reproduce:" command remakes it from the same runs, overrides and all.
+    before = (out / "small.md").read_text()
+    (command,) = re.findall(r"Reproduce: `([^`]*)`", before)
+    words = shlex.split(command)
+    assert words[:4] == ["python", "-m", "rmsprl.analysis.figures", "small"]
+    assert set(TINY) <= set(words) and str(runs) in words
+    (out / "small.md").unlink()
+    assert main(words[3:]) == 0
+    assert (out / "small.md").read_text() == before
+
+
+def test_the_reproduce_command_is_make_where_the_folders_are_the_makefiles():
+    command = figures.reproduce_command(
+        "fig2", "quick", [1, 2, 3], Path("outputs"), Path("results/quick"),
+        ["runner.iterations=100", "teacher.zeta=1.0"],
+    )  # fmt: skip
+    assert command == "make fig2 BUDGET=quick SEEDS=3 ARGS='runner.iterations=100 teacher.zeta=1.0'"
+    assert (
+        figures.reproduce_command("fig3", "paper", [1], Path("outputs"), Path("results/paper"))
+        == "make fig3 BUDGET=paper SEEDS=1"
+    )
 
 
 @pytest.mark.parametrize(

@@ -5,7 +5,7 @@ import csv
 import pytest
 from conftest import CONF, TINY
 
-from rmsprl.__main__ import build_runner
+from rmsprl.build import build_runner
 from rmsprl.run_files import metric_columns
 
 TEACHERS = sorted(p.stem for p in (CONF / "teacher").glob("*.yaml"))

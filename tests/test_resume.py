@@ -3,6 +3,7 @@
 import csv
 import fcntl
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -10,13 +11,14 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import CONF, TINY, interrupt_after, metrics_rows, resumable
+from conftest import TINY, interrupt_after, metrics_rows, resumable
 
-from rmsprl.__main__ import build_runner
-from rmsprl.checkpoint import latest_checkpoint, read_checkpoint
+from rmsprl import run_files
+from rmsprl.build import build_runner
+from rmsprl.checkpoint import CheckpointError, latest_checkpoint, read_checkpoint
 from rmsprl.errors import RunError
 
-REPO = CONF.parent
+REPO = Path(__file__).resolve().parent.parent
 RESUMABLE = resumable(6)
 
 
@@ -38,7 +40,46 @@ def test_interrupted_run_resumes_to_the_same_rows_and_values(compose_config, tmp
     rows = build_runner(compose_config(*RESUMABLE), tmp_path).run()
     assert [r["iteration"] for r in rows] == [1, 2, 3, 4, 5, 6]
     assert metrics_rows(tmp_path) == reference
-    assert not (tmp_path / "checkpoints").exists()  # a finished run keeps its final files only
+    # A finished run keeps its final files and one checkpoint, of its last iteration.
+    assert sorted(p.name for p in (tmp_path / "checkpoints").iterdir()) == ["iteration_000006"]
+
+
+def test_a_finished_run_grows_to_the_rows_of_a_longer_run(compose_config, tmp_path, reference):
+    build_runner(compose_config(*resumable(4)), tmp_path).run()
+    assert sorted(p.name for p in (tmp_path / "checkpoints").iterdir()) == ["iteration_000004"]
+    rows = build_runner(compose_config(*resumable(6)), tmp_path).run()
+    assert [r["iteration"] for r in rows] == [1, 2, 3, 4, 5, 6]
+    assert metrics_rows(tmp_path) == reference
+    assert "iterations: 6" in (tmp_path / "run_config.yaml").read_text()
+    assert build_runner(compose_config(*resumable(6)), tmp_path).plan().kind == "finished"
+
+
+def test_runner_iterations_is_not_part_of_the_run_directory():
+    assert run_files.override_suffix(["runner.iterations=400", "teacher.epsilon=0.1"]) == (
+        "teacher.epsilon=0.1"
+    )
+
+
+def test_a_run_cannot_shrink(tmp_path):
+    run_dir = tmp_path / "run"
+    assert subprocess.run(app(*resumable(3), run_dir=run_dir), cwd=REPO).returncode == 0
+    before = {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()}
+    result = subprocess.run(
+        app(*resumable(2), run_dir=run_dir), cwd=REPO, capture_output=True, text=True
+    )
+    assert result.returncode == 2
+    output = result.stdout + result.stderr
+    (line,) = [ln for ln in output.splitlines() if "invalid config" in ln]
+    assert "runner.iterations: " in line and "holds a run of 3 iterations" in line
+    assert "can grow, not shrink: got 2; allowed: >= 3" in line
+    assert {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()} == before
+
+
+def test_a_finished_run_without_its_final_checkpoint_cannot_grow(compose_config, tmp_path):
+    build_runner(compose_config(*resumable(2)), tmp_path).run()
+    shutil.rmtree(tmp_path / "checkpoints")  # as a run finished before rmsprl kept one
+    with pytest.raises(CheckpointError, match="finished at 2 iterations and kept no checkpoint"):
+        build_runner(compose_config(*resumable(3)), tmp_path).plan()
 
 
 def test_finished_run_is_recognised_not_rerun(compose_config, tmp_path):
@@ -125,6 +166,26 @@ def test_unwritable_output_directory_is_refused_before_hydra_writes(tmp_path):
     assert result.stderr.strip().splitlines() == [
         f"rmsprl: invalid config: hydra.run.dir: cannot write to {blocker / 'run'} (Not a "
         "directory); allowed: a directory this user can create and write"
+    ]
+
+
+def test_the_default_run_directory_is_checked_without_a_warning(tmp_path):
+    """The default directory (outputs/<case>/...) reads Hydra's runtime choices; the check
+    that it can be written resolved it before Hydra had set them, warned and checked nothing."""
+    overrides = [o for o in TINY if not o.startswith("runner.iterations=")]
+    overrides.append("runner.iterations=1")
+    default = [sys.executable, "-m", "rmsprl", *overrides]
+    result = subprocess.run(default, cwd=tmp_path, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert "Warning" not in result.stderr and "HydraConfig was not set" not in result.stderr
+    (tmp_path / "outputs").rename(tmp_path / "finished")
+    (tmp_path / "outputs").write_text("")  # the default directory cannot be made
+    result = subprocess.run(default, cwd=tmp_path, capture_output=True, text=True)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        "rmsprl: invalid config: hydra.run.dir: cannot write to outputs/two_door/rm_sprl/quick/"
+        f"seed1/{run_files.override_suffix(overrides)} (Not a directory); "
+        "allowed: a directory this user can create and write"
     ]
 
 

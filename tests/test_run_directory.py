@@ -13,14 +13,15 @@ from pathlib import Path
 import pytest
 from conftest import REPO, compose_overrides, interrupt_after, metrics_rows, resumable
 
-from rmsprl.__main__ import build_runner
+from rmsprl.build import build_runner
 from rmsprl.run_files import FAILED, FINISHED, read_metrics, run_status
 
 STRACE = shutil.which("strace")
 NO_STRACE = "the fault-injection tests need strace (apt-get install strace, as .ci/run does)"
 # Three iterations of 203 steps: checkpoints after iterations 1 and 2, the final files after
 # iteration 3.
-TRIAL = resumable(3)
+ITERATIONS = 3
+TRIAL = resumable(ITERATIONS)
 
 
 def app(run_dir: Path, *overrides: str, prefix: tuple[str, ...] = (), env=None):
@@ -72,7 +73,8 @@ def assert_whole(run_dir: Path, reference: list[dict]) -> None:
     SAC.load(run_dir / "policy.zip")
     assert "rng" in json.loads((run_dir / "teacher.json").read_text())
     assert run_status(run_dir, read_metrics(run_dir / "metrics.csv"))[0] == FINISHED
-    assert not (run_dir / "checkpoints").exists()
+    # The final checkpoint alone stays (runner.iterations may grow from it).
+    assert [p.name for p in (run_dir / "checkpoints").iterdir()] == [f"iteration_{ITERATIONS:06d}"]
     assert not [p for p in run_dir.rglob(".incomplete-*")]
 
 
@@ -163,17 +165,17 @@ def test_a_fault_while_a_final_file_is_written_resumes_to_the_whole_run(
     rerun_is_whole(run_dir, reference, "resuming from")
 
 
-def test_a_kill_during_the_final_cleanup_is_finished_and_tidied_by_the_next_start(
-    tmp_path, reference
-):
+def test_a_kill_while_the_final_checkpoint_prunes_the_others_resumes_from_it(tmp_path, reference):
     run_dir = tmp_path / "run"
-    # SIGKILL at the first file removed from the newest checkpoint: the run's last act.
+    # SIGKILL at the first file removed from the previous checkpoint, once the final one is
+    # written: the marker is not, so the next start resumes from the final checkpoint.
     first = app(
         run_dir, prefix=strace("unlinkat", "signal=KILL", run_dir / "checkpoints/iteration_000002")
     )
     assert first.returncode == -signal.SIGKILL, first.stderr[-2000:]
-    assert (run_dir / "checkpoints").exists()
-    rerun_is_whole(run_dir, reference, "already holds this finished run")
+    assert (run_dir / f"checkpoints/iteration_{ITERATIONS:06d}").exists()
+    assert not (run_dir / "finished.json").exists()
+    rerun_is_whole(run_dir, reference, f"resuming from {run_dir / 'checkpoints'}")
 
 
 def test_a_kill_while_a_checkpoint_is_written_leaves_a_leftover_the_next_start_removes(
@@ -225,11 +227,10 @@ def test_every_checkpoint_file_is_fsynced_before_the_rename_and_the_directory_af
         assert any("fsync(" in c and f"<{run_dir}>" in c for c in calls[rename + 1 :]), name
 
 
-def test_a_finished_runs_damaged_file_is_recovered_from_its_checkpoint(
-    tmp_path, finished_run, interrupted_run, reference
+def test_a_finished_runs_damaged_file_is_recovered_from_its_final_checkpoint(
+    tmp_path, finished_run, reference
 ):
     run_dir = copy_of(finished_run, tmp_path)
-    shutil.copytree(interrupted_run / "checkpoints", run_dir / "checkpoints")
     policy = run_dir / "policy.zip"
     policy.write_bytes(policy.read_bytes()[:500])
     result = app(run_dir)
@@ -252,6 +253,7 @@ def test_a_finished_run_with_a_damaged_file_and_no_checkpoint_is_refused_and_kep
     tmp_path, finished_run, damage, problem
 ):
     run_dir = copy_of(finished_run, tmp_path)
+    shutil.rmtree(run_dir / "checkpoints")  # as a run finished before rmsprl kept one
     metrics = run_dir / "metrics.csv"
     text = metrics.read_text()
     if damage == "cut metrics.csv mid-row":
@@ -275,6 +277,7 @@ def test_a_run_finished_before_markers_existed_is_recognised_and_marked(tmp_path
     marker = run_dir / "finished.json"
     written = json.loads(marker.read_text())
     marker.unlink()  # as a run finished by an rmsprl without markers leaves it
+    shutil.rmtree(run_dir / "checkpoints")
     assert run_status(run_dir, read_metrics(run_dir / "metrics.csv"))[0] == FINISHED
     result = app(run_dir)
     assert result.returncode == 0, result.stderr[-2000:]

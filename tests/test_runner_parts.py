@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import rmsprl  # noqa: F401  (registers the env ids)
+from rmsprl.callbacks import IterationLog
 from rmsprl.distributions import GaussianContextDistribution
 from rmsprl.envs.two_door import SUPPLEMENT_BOX, TWO_DOOR_MACHINE, TwoDoorEnv
 from rmsprl.episodes import CurriculumWrapper, EpisodeBatch
@@ -98,3 +99,16 @@ def test_a_disabled_progress_bar_is_moved_every_256_steps_not_every_step():
         callback.num_timesteps = step
         callback._on_step()
     assert updates == [256, 256, 256, 256]
+
+
+def _row(**values):
+    return {"iteration": 9, "env_steps": 900, "n_episodes": 3, "train_return": 0.5,
+            "teacher_mean_0": 2.0, "teacher_std_0": 1.0, "update_ok": 1.0, **values}  # fmt: skip
+
+
+def test_the_iteration_log_says_on_target_instead_of_an_unbounded_alpha():
+    log = IterationLog(context_dim=1, iterations=10)
+    on_target = log.line(_row(kl_to_target=1e-12, alpha=0.96 * 0.5 / 1e-8))
+    assert "α n/a (on the target)" in on_target and "e+07" not in on_target
+    assert "α 0.0123" in log.line(_row(kl_to_target=2.5, alpha=0.0123))
+    assert "α 0.5 (update failed)" in log.line(_row(kl_to_target=2.5, alpha=0.5, update_ok=0.0))

@@ -5,6 +5,7 @@ tests fail to import rather than pass unseen.
 """
 
 import os
+import shutil
 import subprocess
 import sys
 
@@ -12,7 +13,7 @@ import flax.linen as nn
 import pytest
 from conftest import TINY, metrics_rows, resumable, resumed_after_interruption, run_app
 
-from rmsprl.__main__ import build_runner
+from rmsprl.build import build_runner
 from rmsprl.errors import ConfigError
 from rmsprl.run_files import FINISHED, run_status
 from rmsprl.sbx_sac import SAC, flax_activation
@@ -53,8 +54,10 @@ def test_tiny_run_through_the_app(tmp_path):
     action, _ = policy.predict(policy.observation_space.sample())
     assert policy.action_space.contains(action)
     assert run_status(run_dir, None)[0] == FINISHED
-    # A run finished before finished.json existed: sbx's zip has no policy.pth, and is whole.
+    # A run finished before finished.json existed (and before a final checkpoint was kept):
+    # sbx's zip has no policy.pth, and is whole.
     (run_dir / "finished.json").unlink()
+    shutil.rmtree(run_dir / "checkpoints")
     assert run_status(run_dir, None) == (FINISHED, "")
 
 

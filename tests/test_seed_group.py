@@ -16,7 +16,7 @@ from conftest import REPO, compose_overrides, interrupt_after, metrics_rows, res
 
 pytest.importorskip("rmsprl.batched_sac", exc_type=ImportError)  # the sbx extra
 
-from rmsprl.__main__ import build_group, build_runner  # noqa: E402
+from rmsprl.build import build_group, build_runner  # noqa: E402
 from rmsprl.checkpoint import latest_checkpoint  # noqa: E402
 from rmsprl.run_files import CHECKPOINTS_DIR, METRICS_FILE, read_metrics  # noqa: E402
 
@@ -54,7 +54,7 @@ def test_a_seed_learns_the_same_alone_and_in_a_group(tmp_path):
 
 def test_the_run_directory_is_a_single_runs(tmp_path):
     """Same files, same metrics columns, a policy.zip that SB3 loads, and the group's runner
-    recorded in run_config.yaml; no checkpoints left once finished."""
+    recorded in run_config.yaml; only the final checkpoint left once finished."""
     from stable_baselines3 import SAC
 
     single = tmp_path / "single"
@@ -64,7 +64,7 @@ def test_the_run_directory_is_a_single_runs(tmp_path):
     assert (seeded / "metrics.csv").read_text().splitlines()[0] == (
         (single / "metrics.csv").read_text().splitlines()[0]
     )
-    assert not (seeded / CHECKPOINTS_DIR).exists()
+    assert sorted(os.listdir(seeded / CHECKPOINTS_DIR)) == ["iteration_000004"]  # the final one
     assert "rmsprl.seed_group.SeedGroupRunner" in (seeded / "run_config.yaml").read_text()
     model = SAC.load(seeded / "policy.zip", device="cpu")
     obs = model.observation_space.sample()
@@ -86,7 +86,19 @@ def test_an_interrupted_group_resumes_to_the_same_rows(tmp_path):
     run_group([1, 2], tmp_path / "resumed")
     for first, second in zip(reference, resumed, strict=True):
         assert metrics_rows(first) == metrics_rows(second)
-        assert not (second / CHECKPOINTS_DIR).exists()
+        assert sorted(os.listdir(second / CHECKPOINTS_DIR)) == ["iteration_000004"]
+
+
+def test_a_finished_group_grows_to_the_rows_of_a_longer_group(tmp_path):
+    longer = [*resumable(6), "learner=batched_sac"]
+    dirs = [tmp_path / "grown" / f"seed{s}" for s in (1, 2)]
+    build_group(configs([1, 2]), dirs).run()
+    grown = build_group([compose_overrides(*longer, f"seed={s}") for s in (1, 2)], dirs)
+    grown.run()
+    straight = [tmp_path / "straight" / f"seed{s}" for s in (1, 2)]
+    build_group([compose_overrides(*longer, f"seed={s}") for s in (1, 2)], straight).run()
+    for a, b in zip(dirs, straight, strict=True):
+        assert len(metrics_rows(a)) == 6 and metrics_rows(a) == metrics_rows(b)
 
 
 def test_seeds_at_different_iterations_resume_together_or_apart(tmp_path):

@@ -20,7 +20,7 @@ from rmsprl.analysis.stats import normalized_area, settled_at
 from rmsprl.analysis.sweep_report import Criterion, load_sweep, main, rank_settings
 from rmsprl.run_files import write_marker
 
-REPO = CONF.parent
+REPO = Path(__file__).resolve().parent.parent
 SWEEPS = REPO / "sweeps"
 
 # Supplement B.1 (SPEC §4): the self-paced grid every case shares, K_OFFSET and ζ per case,
@@ -151,7 +151,9 @@ TINY_GRID = [
 def job_names(grid: dict[str, list[str]], fixed: dict[str, str]) -> set[str]:
     """The job directories Hydra names after each job's overrides (override_dirname)."""
     fixed = fixed | {
-        k: v for k, v in (o.split("=", 1) for o in SMALL) if k not in ("runner.progress_bar",)
+        k: v
+        for k, v in (o.split("=", 1) for o in SMALL)
+        if k not in ("runner.progress_bar", "runner.iterations")  # not in a job's directory
     }
     names = [fixed]
     for key, values in grid.items():
@@ -270,7 +272,7 @@ def test_a_failing_job_is_reported_and_the_others_finish(tmp_path, capsys, launc
         *(o for o in SMALL if not o.startswith("runner.n_step")),
     )
     assert result.returncode == 1  # Hydra reports the failure once every job has run
-    assert "teacher.epsilon: must be > 0, got 0" in result.stdout + result.stderr
+    assert "teacher.epsilon: must be a finite number > 0, got 0" in result.stdout + result.stderr
     names = job_names(grid, fixed)
     failed = next(n for n in names if "teacher.epsilon=0," in n)
     record = json.loads((sweep_dir / failed / "failure.json").read_text())
@@ -278,7 +280,8 @@ def test_a_failing_job_is_reported_and_the_others_finish(tmp_path, capsys, launc
     assert main([str(sweep_dir)]) == 0
     out = capsys.readouterr().out
     assert "2 jobs, 1 finished, 1 failed, 0 incomplete" in out
-    assert f"failed: {failed} (exit 2: invalid config: teacher.epsilon: must be > 0" in out
+    refusal = "invalid config: teacher.epsilon: must be a finite number > 0"
+    assert f"failed: {failed} (exit 2: {refusal}" in out
     ranking = pd.read_csv(sweep_dir / "report" / "ranking.csv")
     ranked = ranking[ranking["rank"].notna()]
     assert ranked["teacher.epsilon"].tolist() == [0.05]

@@ -5,12 +5,11 @@ import subprocess
 import sys
 
 import pytest
-from conftest import CONF, TINY, run_app
+from conftest import CONF, REPO, TINY, run_app
 
 from rmsprl.errors import ConfigError
 from rmsprl.targets import ALLOW_ANY_VARIABLE, check_config
 
-REPO = CONF.parent
 # A standard-library function Hydra's block list lets through, which runs a command.
 RUNS_A_COMMAND = "uuid._get_command_stdout"
 

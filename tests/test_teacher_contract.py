@@ -32,7 +32,7 @@ from conftest import (
 )
 from hydra.utils import instantiate
 
-from rmsprl.__main__ import build_runner
+from rmsprl.build import build_runner
 from rmsprl.distributions import GaussianContextDistribution
 from rmsprl.episodes import Episode
 from rmsprl.errors import ConfigError

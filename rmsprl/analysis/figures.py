@@ -27,6 +27,7 @@ import argparse
 import dataclasses
 import datetime as dt
 import logging
+import shlex
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -37,6 +38,7 @@ import pandas as pd
 
 from rmsprl import CONF_DIR
 from rmsprl.analysis import plots
+from rmsprl.analysis.cost import NOT_CONFIRMED, confirmed, unfinished_cost
 from rmsprl.analysis.launch import launch_runs
 from rmsprl.analysis.markdown import bullet_list, image, link, markdown_table, section
 from rmsprl.analysis.runs import Run, final_values, find_runs, run_target, seed_quantiles
@@ -44,6 +46,9 @@ from rmsprl.analysis.stats import first_at_or_below, nan_median, welch_tests
 from rmsprl.provenance import git_commit
 
 log = logging.getLogger(__name__)
+
+# Where the app's runs are (conf/config.yaml's hydra.sweep.dir), relative to where it runs.
+DEFAULT_RUNS = Path("outputs")
 
 REFERENCE = "rm_sprl"
 METHODS = {  # teacher config → the name in the supplement's figures
@@ -319,6 +324,27 @@ def experiment_runs(
     }
 
 
+def reproduce_command(
+    name: str,
+    budget: str,
+    seeds: Sequence[int],
+    runs_root: Path,
+    out: Path,
+    overrides: Sequence[str] = (),
+) -> str:
+    """The command that remakes experiment ``name`` from the same runs: ``make`` where the run
+    root and the output folder are the Makefile's, this module's command line otherwise; the
+    runs' overrides in both."""
+    if list(seeds) != list(range(1, len(seeds) + 1)):
+        raise ValueError(f"seeds must be 1..N, got {list(seeds)}")
+    if Path(runs_root) == DEFAULT_RUNS and Path(out) == Path("results") / budget:
+        args = f" ARGS={shlex.quote(' '.join(overrides))}" if overrides else ""
+        return f"make {name} BUDGET={budget} SEEDS={len(seeds)}{args}"
+    command = ["python", "-m", "rmsprl.analysis.figures", name, "--budget", budget]
+    command += ["--seeds", str(len(seeds)), "--runs", str(runs_root), "--out", str(out)]
+    return shlex.join([*command, *(["--", *overrides] if overrides else [])])
+
+
 def make_products(
     name: str,
     budget: str,
@@ -339,7 +365,7 @@ def make_products(
         f"section made {dt.date.today()} at commit `{git_commit()}`"
         + (f"; overrides `{' '.join(overrides)}`" if overrides else "")
         + ".\n",
-        f"Reproduce: `make {name} BUDGET={budget} SEEDS={len(seeds)}`.\n",
+        f"Reproduce: `{reproduce_command(name, budget, seeds, runs_root, out, overrides)}`.\n",
     ]
     if finished:
         lines += [product(exp, name, runs, out) for product in exp.products]
@@ -390,9 +416,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("experiments", nargs="+", help=f"any of {', '.join(EXPERIMENTS)}")
     parser.add_argument("--budget", default="paper", help="quick, long or paper (conf/budget/)")
     parser.add_argument("--seeds", type=int, default=3, help="seeds 1..SEEDS (default 3)")
-    parser.add_argument("--runs", type=Path, default=Path("outputs"), help="run root")
+    parser.add_argument("--runs", type=Path, default=DEFAULT_RUNS, help="run root")
     parser.add_argument("--out", type=Path, default=None, help="default results/<budget>")
     parser.add_argument("--no-launch", action="store_true", help="only aggregate existing runs")
+    parser.add_argument(
+        "--confirm",
+        action="store_true",
+        help="start paper-budget runs (without it, their number and cost are printed and "
+        "nothing starts)",
+    )
     args = parser.parse_args(argv)
     unknown = [e for e in args.experiments if e not in EXPERIMENTS]
     if unknown:
@@ -409,6 +441,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     overrides = [a for a in rest if not a.startswith("hydra")]
     seeds = list(range(1, args.seeds + 1))
     out = args.out or Path("results") / args.budget
+    if args.budget == "paper" and not args.no_launch:
+        runs = [
+            r
+            for name in args.experiments
+            for case_runs in experiment_runs(
+                EXPERIMENTS[name], args.budget, seeds, args.runs, overrides
+            ).values()
+            for r in case_runs
+        ]
+        todo = unfinished_cost(runs, overrides)
+        if todo.runs and not confirmed(" ".join(args.experiments), todo, args.confirm):
+            return NOT_CONFIRMED
     for name in args.experiments:
         exp = EXPERIMENTS[name]
         if not args.no_launch:

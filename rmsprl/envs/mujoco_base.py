@@ -22,6 +22,12 @@ if TYPE_CHECKING:
     from rmsprl.reward_machines.derive import ProbeSettings
 
 
+# The flags of a rendered frame: posts this tall and wide (m), flag 1, 2, 3 in these colours.
+FLAG_HEIGHT = 0.6
+FLAG_WIDTH = 0.03  # half-width
+FLAG_COLOURS = ((0.85, 0.1, 0.1, 1.0), (0.1, 0.3, 0.9, 1.0), (0.1, 0.7, 0.2, 1.0))
+
+
 def check_render_mode(render_mode: str | None, allowed: list[str]) -> None:
     """Raise a one-line ValueError unless ``render_mode`` is None or one of ``allowed``."""
     if render_mode is not None and render_mode not in allowed:
@@ -149,12 +155,22 @@ class ContextualMujocoEnv(gymnasium.Env):
         return np.concatenate((observation, self.context))
 
     def render(self) -> np.ndarray | None:
-        """An RGB frame (H, W, 3) of the inner env in ``rgb_array`` mode."""
+        """An RGB frame (H, W, 3) of the inner env in ``rgb_array`` mode, with the context's
+        flags drawn: one post per context coordinate at its x, in :data:`FLAG_COLOURS`."""
         if self.render_mode is None:
             gymnasium.logger.warn(
                 "render() called without a render_mode; make the env with render_mode='rgb_array'"
             )
             return None
+        # Gymnasium's renderer draws markers added before each frame (and clears them after).
+        viewer = self._inner.mujoco_renderer._get_viewer(self.render_mode)
+        for i, x in enumerate(self.context):
+            viewer.add_marker(
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                pos=np.array([x, 0.0, FLAG_HEIGHT / 2]),
+                size=np.array([FLAG_WIDTH, FLAG_WIDTH, FLAG_HEIGHT / 2]),
+                rgba=np.array(FLAG_COLOURS[i % len(FLAG_COLOURS)]),
+            )
         return self._inner.render()
 
     def close(self) -> None:

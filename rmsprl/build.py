@@ -1,0 +1,125 @@
+"""Every object of a run built from its config: the teacher, the envs, the evaluator, the
+learner and the runner, for one seed or for a group of seeds (``learner=batched_sac``).
+
+This is where the app's heavy imports are (torch, SB3, the envs, JAX): :mod:`rmsprl.__main__`
+imports it only once a config has passed the checks that need none of them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+from hydra.utils import get_class, instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from rmsprl import schema
+from rmsprl.config_errors import config_section
+from rmsprl.episodes import CurriculumWrapper
+from rmsprl.runner import CurriculumRunner
+from rmsprl.seed_group import OneSeedGroup, SeedGroupRunner, SeedRun
+
+
+def build_seed_run(
+    cfg: DictConfig, output_dir: str | Path
+) -> tuple[SeedRun, Callable[..., Any], Callable[..., Any]]:
+    """Every object of a run but its learner and runner, built from its config, and the
+    partials that build those two; raises :class:`ConfigError` on bad input.
+
+    Nothing is written to ``output_dir``.
+    """
+    schema.check(cfg)
+    seed = cfg.seed
+    torch.set_num_threads(cfg.torch_threads)
+
+    with config_section("env"):
+        make_env = instantiate(cfg.env)
+        probe = make_env()
+    base = probe.unwrapped
+    context_space = base.context_space
+    with config_section("mapping"):
+        build_mapping = instantiate(cfg.mapping)
+    with config_section(""):  # the builders name the field at fault (case.mapping, mapping.probe)
+        mapping = build_mapping(env=base)
+    probe.close()
+    with config_section("case"):
+        gamma = float(cfg.case.gamma)
+        instantiate(cfg.case.initial)  # validated here, so that errors name case.initial
+        target = instantiate(cfg.case.target)
+    with config_section("teacher"):
+        teacher = instantiate(cfg.teacher)(context_space=context_space, mapping=mapping, seed=seed)
+    train_env = CurriculumWrapper(
+        make_env(), teacher.sample, mapping.machine, gamma, on_episode_end=teacher.on_episode_end
+    )
+    with config_section("learner"):
+        make_learner = instantiate(cfg.learner)
+    with config_section("evaluation"):
+        evaluator = instantiate(cfg.evaluation)(
+            make_env=make_env, target=target, context_space=context_space, gamma=gamma
+        )
+    with config_section("runner"):
+        make_runner = instantiate(cfg.runner)
+    run = SeedRun(
+        seed=seed,
+        teacher=teacher,
+        train_env=train_env,
+        evaluator=evaluator,
+        output_dir=Path(output_dir),
+        run_config=OmegaConf.to_container(cfg, resolve=True),
+    )
+    return run, make_learner, make_runner
+
+
+def groups_seeds(cfg: DictConfig) -> bool:
+    """Whether the config's runner runs seeds in lockstep groups (``learner=batched_sac``)."""
+    return issubclass(get_class(cfg.runner._target_), SeedGroupRunner)
+
+
+def build_group(cfgs: Sequence[DictConfig], output_dirs: Sequence[Path]) -> SeedGroupRunner:
+    """The seed group of ``cfgs`` (one per seed, equal but for ``seed``), each seed's run in
+    its directory of ``output_dirs``; raises :class:`ConfigError` on bad input (the field
+    named as in a single run's config)."""
+    return group_runner([build_seed_run(c, d) for c, d in zip(cfgs, output_dirs, strict=True)])
+
+
+def group_runner(
+    parts: Sequence[tuple[SeedRun, Callable[..., Any], Callable[..., Any]]],
+) -> SeedGroupRunner:
+    """The seed group of :func:`build_seed_run`'s answers for its seeds; raises
+    :class:`ConfigError` on a bad learner or runner setting."""
+    runs = [run for run, _, _ in parts]
+    _, make_learner, make_runner = parts[0]
+    env = runs[0].train_env
+    with config_section("learner"):
+        learner = make_learner(
+            observation_space=env.observation_space,
+            action_space=env.action_space,
+            n_seeds=len(runs),
+            seeds=[r.seed for r in runs],
+        )
+    with config_section("runner"):
+        return make_runner(runs, make_learner, learner=learner)
+
+
+def build_runner(cfg: DictConfig, output_dir: str | Path) -> CurriculumRunner | OneSeedGroup:
+    """Every object of a run, built from its config; raises :class:`ConfigError` on bad input.
+
+    Nothing is written to ``output_dir``. A seed-group runner (``learner=batched_sac``) runs
+    the one seed as a group of one.
+    """
+    if groups_seeds(cfg):
+        return OneSeedGroup(build_group([cfg], [Path(output_dir)]))
+    run, make_learner, make_runner = build_seed_run(cfg, output_dir)
+    with config_section("learner"):
+        learner = make_learner(env=run.train_env, seed=run.seed)
+    with config_section("runner"):
+        return make_runner(
+            learner=learner,
+            teacher=run.teacher,
+            train_env=run.train_env,
+            evaluator=run.evaluator,
+            output_dir=output_dir,
+            run_config=run.run_config,
+        )

@@ -1,0 +1,333 @@
+"""``rmsprl-play <run dir>``: watch, evaluate and record a trained policy.
+
+The env is rebuilt from the run's own ``run_config.yaml`` (its id, product MDP, episode cap and
+layout), the policy loaded from ``policy.zip`` (a finished run) or from a checkpoint, and each
+episode is run on a context: the run's own evaluation contexts by default (the same contexts,
+and the same reset seeds, as its evaluations), or ``--context``. Each episode's success and
+discounted return are printed; ``--video`` writes the frames (GIF with Pillow, MP4 with the
+``video`` extra), the context's doors or flags drawn by the env.
+
+    rmsprl-play outputs/two_door/rm_sprl/quick/seed1 --episodes 5 --video seed1.gif
+    rmsprl-play outputs/swimmer/rm_sprl/quick/seed1/checkpoints/iteration_000040 --context 0 1.5
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from rmsprl import run_files
+from rmsprl.errors import ConfigError
+
+log = logging.getLogger("rmsprl.play")
+
+# MuJoCo renders off screen through EGL unless told otherwise (no display on a server).
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+class PlayError(Exception):
+    """A request ``rmsprl-play`` refuses, in one line."""
+
+
+@dataclass
+class Episode:
+    context: np.ndarray
+    success: bool
+    discounted_return: float
+    steps: int
+
+
+Policy = Callable[[np.ndarray], np.ndarray]
+
+
+# -------------------------------------------------------------------- the run and its policy
+
+
+def locate(path: Path) -> tuple[Path, Path | None]:
+    """``(run directory, checkpoint or None)`` for a run directory or one of its checkpoints."""
+    path = Path(path)
+    if path.parent.name == run_files.CHECKPOINTS_DIR:
+        run_dir, checkpoint = path.parent.parent, path
+    else:
+        run_dir, checkpoint = path, None
+    if not (run_dir / run_files.RUN_CONFIG_FILE).is_file():
+        raise PlayError(
+            f"run dir: {path} holds no run (no {run_files.RUN_CONFIG_FILE}); allowed: a run "
+            f"directory (outputs/<case>/<teacher>/<budget>/seed<N>...) or one of its "
+            f"{run_files.CHECKPOINTS_DIR}/iteration_* folders"
+        )
+    if checkpoint is None and not (run_dir / run_files.POLICY_FILE).is_file():
+        newest = run_files.checkpoint_directories(run_dir)
+        if not newest:
+            raise PlayError(
+                f"run dir: {run_dir} has neither {run_files.POLICY_FILE} nor a checkpoint"
+            )
+        checkpoint = newest[-1]
+        log.info("%s is not finished: playing its newest checkpoint, %s", run_dir, checkpoint.name)
+    return run_dir, checkpoint
+
+
+def read_config(run_dir: Path) -> DictConfig:
+    """The run's composed config, its ``_target_``s checked against the app's allow-list."""
+    from rmsprl import targets
+
+    cfg = OmegaConf.load(run_dir / run_files.RUN_CONFIG_FILE)
+    targets.check_config(cfg)
+    return cfg
+
+
+def _sb3_policy(path: Path, deterministic: bool) -> Policy:
+    from stable_baselines3 import SAC
+
+    model = SAC.load(path, device="cpu")
+    return lambda obs: model.predict(obs, deterministic=deterministic)[0]
+
+
+def _sbx_policy(path: Path, deterministic: bool) -> Policy:
+    from rmsprl.sbx_sac import SAC
+
+    model = SAC.load(path)
+    return lambda obs: model.predict(obs, deterministic=deterministic)[0]
+
+
+def _batched_checkpoint_policy(
+    cfg: DictConfig, checkpoint: Path, env: Any, deterministic: bool
+) -> Policy:
+    from hydra.utils import instantiate
+
+    from rmsprl.batched_sac import SeedView
+    from rmsprl.checkpoint import read_checkpoint
+    from rmsprl.seed_group import read_seed_state
+
+    learner = instantiate(cfg.learner)(
+        observation_space=env.observation_space,
+        action_space=env.action_space,
+        n_seeds=1,
+        seeds=[int(cfg.seed)],
+    )
+    learner.load_seed_state_dicts([read_seed_state(read_checkpoint(checkpoint))])
+    seed = SeedView(learner, 0)
+    return lambda obs: seed.predict(obs, deterministic=deterministic)[0]
+
+
+def load_policy(
+    cfg: DictConfig, run_dir: Path, checkpoint: Path | None, env: Any, deterministic: bool
+) -> Policy:
+    """The run's policy: ``policy.zip`` (an SB3 or sbx SAC zip) or the checkpoint's learner."""
+    target = cfg.learner._target_
+    if target == "rmsprl.batched_sac.from_policy_kwargs":  # policy.zip is SB3's layout
+        if checkpoint is not None:
+            return _batched_checkpoint_policy(cfg, checkpoint, env, deterministic)
+        return _sb3_policy(run_dir / run_files.POLICY_FILE, deterministic)
+    loaders = {"stable_baselines3.SAC": _sb3_policy, "rmsprl.sbx_sac.SAC": _sbx_policy}
+    if target not in loaders:
+        raise PlayError(f"learner._target_: {target!r} has no loader; allowed: {sorted(loaders)}")
+    path = run_files.POLICY_FILE if checkpoint is None else None
+    zip_path = run_dir / path if path else checkpoint / "learner.zip"
+    return loaders[target](zip_path, deterministic)
+
+
+# ---------------------------------------------------------------------------- the episodes
+
+
+def contexts_to_play(
+    cfg: DictConfig, context_space: Any, episodes: int, given: Sequence[float] | None
+) -> np.ndarray:
+    """``given`` (checked against the context space), or the run's first ``episodes``
+    evaluation contexts (drawn as :class:`rmsprl.evaluation.Evaluator` draws them)."""
+    low, high = context_space.low.astype(np.float64), context_space.high.astype(np.float64)
+    if given is not None:
+        context = np.asarray(given, dtype=np.float64)
+        if context.shape != low.shape or np.any(context < low) or np.any(context > high):
+            raise PlayError(
+                f"--context: got {list(given)}; allowed: {low.size} numbers within "
+                f"[{', '.join(map(str, low))}] .. [{', '.join(map(str, high))}]"
+            )
+        return np.repeat(context[None], episodes, axis=0)
+    from hydra.utils import instantiate
+
+    target = instantiate(cfg.case.target)
+    rng = np.random.default_rng(int(cfg.evaluation.seed))
+    drawn = target.sample(rng, int(cfg.evaluation.episodes), low, high)
+    return drawn[:episodes]
+
+
+def play(
+    env: Any,
+    policy: Policy,
+    contexts: np.ndarray,
+    gamma: float,
+    first_seed: int,
+    on_frame: Callable[[np.ndarray, int, np.ndarray], None] | None = None,
+) -> list[Episode]:
+    """One episode per context, reset with seed ``first_seed + i`` (the evaluation's)."""
+    played = []
+    for i, context in enumerate(contexts):
+        obs, _ = env.reset(seed=first_seed + i, options={"context": context})
+        total, discount, steps, info = 0.0, 1.0, 0, {}
+        done = False
+        while not done:
+            if on_frame is not None:
+                on_frame(env.render(), i, context)
+            obs, reward, terminated, truncated, info = env.step(policy(obs))
+            total += discount * float(reward)
+            discount *= gamma
+            steps += 1
+            done = terminated or truncated
+        if on_frame is not None:
+            on_frame(env.render(), i, context)
+        played.append(Episode(context, bool(info.get("success")), total, steps))
+    return played
+
+
+# ------------------------------------------------------------------------------- the video
+
+
+class VideoWriter:
+    """Frames with a caption (episode, context), written as GIF (Pillow) or MP4 (imageio)."""
+
+    def __init__(self, path: Path, fps: float, every: int) -> None:
+        self.check(path)
+        self.path, self.fps, self.every = path, fps, max(1, every)
+        self.frames: list[np.ndarray] = []
+        self._count = 0
+
+    @staticmethod
+    def check(path: Path) -> None:
+        """Refuse, in one line, a path this writer cannot write (before any work starts)."""
+        suffix = path.suffix.lower()
+        if suffix not in (".gif", ".mp4"):
+            raise PlayError(f"--video: got {str(path)!r}; allowed: a .gif or .mp4 path")
+        if suffix == ".mp4":
+            try:
+                import imageio.v3  # noqa: F401
+                import imageio_ffmpeg  # noqa: F401
+            except ImportError:
+                raise PlayError(
+                    "--video: an .mp4 needs the video extra (pip install 'rmsprl[video]'); "
+                    "a .gif needs nothing more"
+                ) from None
+
+    def add(self, frame: np.ndarray, episode: int, context: np.ndarray) -> None:
+        self._count += 1
+        if (self._count - 1) % self.every:
+            return
+        from PIL import Image, ImageDraw
+
+        image = Image.fromarray(np.ascontiguousarray(frame))
+        caption = f"episode {episode + 1}  context ({', '.join(f'{c:.2f}' for c in context)})"
+        ImageDraw.Draw(image).text((6, 4), caption, fill=(255, 255, 255), stroke_width=2,
+                                   stroke_fill=(0, 0, 0))  # fmt: skip
+        self.frames.append(np.asarray(image))
+
+    def write(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.path.suffix.lower() == ".gif":
+            from PIL import Image
+
+            images = [Image.fromarray(f) for f in self.frames]
+            images[0].save(
+                self.path, save_all=True, append_images=images[1:],
+                duration=round(1000 / self.fps), loop=0,
+            )  # fmt: skip
+        else:
+            import imageio.v3 as iio
+
+            iio.imwrite(self.path, np.stack(self.frames), fps=self.fps, plugin="FFMPEG")
+
+
+# ------------------------------------------------------------------------------ the command
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="rmsprl-play",
+        description="Roll out a trained policy of an rmsprl run: success and discounted return "
+        "per episode, and optionally a video.",
+    )
+    parser.add_argument("run", type=Path, help="a run directory, or one of its checkpoints")
+    parser.add_argument("--episodes", type=int, default=5, help="episodes (default 5)")
+    parser.add_argument("--context", type=float, nargs="+", help="one context for every episode")
+    parser.add_argument("--video", type=Path, help="write the episodes to a .gif or .mp4")
+    parser.add_argument("--fps", type=float, default=None, help="video frames per second")
+    parser.add_argument("--frame-every", type=int, default=1, help="keep every n-th frame")
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument("--deterministic", action="store_true", help="the policy's mean action")
+    mode.add_argument("--stochastic", action="store_true", help="sample the policy's actions")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    try:
+        if args.episodes < 1:
+            raise PlayError(f"--episodes: got {args.episodes}; allowed: an integer >= 1")
+        if args.frame_every < 1:
+            raise PlayError(f"--frame-every: got {args.frame_every}; allowed: an integer >= 1")
+        if args.video is not None:
+            VideoWriter.check(args.video)
+        run_dir, checkpoint = locate(args.run)
+        cfg = read_config(run_dir)
+        episodes = _play(cfg, run_dir, checkpoint, args)
+    except (PlayError, ConfigError) as err:
+        print(f"rmsprl-play: {err}", file=sys.stderr)
+        return 2
+    successes = sum(e.success for e in episodes)
+    returns = np.array([e.discounted_return for e in episodes])
+    log.info(
+        "%d episodes: success %d/%d (%.0f %%), discounted return mean %.4g (min %.4g, max %.4g)",
+        len(episodes), successes, len(episodes), 100 * successes / len(episodes),
+        returns.mean(), returns.min(), returns.max(),
+    )  # fmt: skip
+    return 0
+
+
+def _play(cfg: DictConfig, run_dir: Path, checkpoint: Path | None, args: Any) -> list[Episode]:
+    from hydra.utils import instantiate
+
+    import rmsprl  # noqa: F401  (registers the env ids)
+
+    deterministic = (
+        True
+        if args.deterministic
+        else False
+        if args.stochastic
+        else bool(cfg.evaluation.deterministic)
+    )
+    make_env = instantiate(cfg.env)
+    env = make_env(render_mode="rgb_array") if args.video else make_env()
+    policy = load_policy(cfg, run_dir, checkpoint, env, deterministic)
+    contexts = contexts_to_play(cfg, env.unwrapped.context_space, args.episodes, args.context)
+    source = checkpoint.name if checkpoint is not None else run_files.POLICY_FILE
+    log.info(
+        "%s (%s), %s actions, %d episodes on %s", run_dir, source,
+        "deterministic" if deterministic else "stochastic", len(contexts),
+        "the given context" if args.context else "the run's evaluation contexts",
+    )  # fmt: skip
+    video = None
+    if args.video:
+        fps = args.fps or env.metadata.get("render_fps") or 30
+        video = VideoWriter(args.video, fps / max(1, args.frame_every), args.frame_every)
+    episodes = play(env, policy, contexts, float(cfg.case.gamma), int(cfg.evaluation.seed),
+                    video.add if video else None)  # fmt: skip
+    env.close()
+    for i, e in enumerate(episodes, 1):
+        log.info(
+            "episode %d | context (%s) | success %s | discounted return %.4g | %d steps",
+            i, ", ".join(f"{c:.3f}" for c in e.context), "yes" if e.success else "no",
+            e.discounted_return, e.steps,
+        )  # fmt: skip
+    if video is not None:
+        video.write()
+        log.info("video: %s (%d frames)", args.video, len(video.frames))
+    return episodes
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,90 @@
+"""rmsprl as an installed package (issue 19): a wheel built from this checkout, installed (not
+editable) into a fresh venv, runs the app through the console script and ``python -m rmsprl``
+from a directory that is not this checkout, with the configs and the grid searches it carries.
+"""
+
+import subprocess
+import sys
+import sysconfig
+import zipfile
+
+import pytest
+from conftest import REPO
+
+# One iteration of a few hundred steps: the smallest run that writes a whole run directory.
+TINY_RUN = [
+    "case=two_door",
+    "teacher=default",
+    "budget=quick",
+    "runner.iterations=1",
+    "runner.n_step=256",
+    "runner.eval_every=1",
+    "evaluation.episodes=2",
+]
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """A venv with the wheel installed and this venv's packages as its dependencies (they are
+    on sys.path through a .pth line, which does not run this venv's editable-install hooks)."""
+    root = tmp_path_factory.mktemp("package")
+    build = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-w",
+         str(root / "dist"), str(REPO)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert build.returncode == 0, build.stderr
+    (wheel,) = (root / "dist").glob("rmsprl-*.whl")
+    venv = root / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    python = venv / "bin" / "python"
+    site = subprocess.run(
+        [python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+        capture_output=True, text=True, check=True,
+    ).stdout.strip()  # fmt: skip
+    (venv / site / "dependencies.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    install = subprocess.run(
+        [python, "-m", "pip", "install", "--no-deps", "--no-index", str(wheel)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert install.returncode == 0, install.stderr
+    work = root / "elsewhere"
+    work.mkdir()
+    return wheel, venv, work
+
+
+def test_the_wheel_carries_the_configs_and_the_sweeps(installed):
+    wheel, _, _ = installed
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for path in (REPO / "conf").rglob("*.yaml"):
+        assert f"rmsprl/conf/{path.relative_to(REPO / 'conf')}" in names
+    for path in (REPO / "sweeps").rglob("*.yaml"):
+        assert f"rmsprl/sweeps/{path.relative_to(REPO / 'sweeps')}" in names
+    assert "hydra_plugins/rmsprl_seed_groups/seed_groups_launcher.py" in names
+
+
+@pytest.mark.parametrize("command", [["bin/rmsprl"], ["bin/python", "-m", "rmsprl"]])
+def test_the_installed_app_runs_outside_the_checkout(installed, command):
+    _, venv, work = installed
+    run_dir = work / command[-1]
+    result = subprocess.run(
+        [str(venv / command[0]), *command[1:], f"hydra.run.dir={run_dir}", *TINY_RUN],
+        cwd=work, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert (run_dir / "metrics.csv").read_text().count("\n") == 2  # header and one iteration
+    assert "site-packages/rmsprl" in subprocess.run(
+        [venv / "bin" / "python", "-c", "import rmsprl; print(rmsprl.__file__)"],
+        cwd=work, capture_output=True, text=True,
+    ).stdout  # fmt: skip
+
+
+def test_the_installed_app_finds_its_sweeps_and_launcher(installed):
+    _, venv, work = installed
+    result = subprocess.run(
+        [venv / "bin" / "rmsprl", "-cn", "two_door_rm_sprl", "hydra/launcher=seed_groups",
+         "--cfg", "hydra", "--package", "hydra.sweeper.params"],
+        cwd=work, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "teacher.k_offset: 60,70" in result.stdout
