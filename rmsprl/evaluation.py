@@ -13,6 +13,15 @@ from rmsprl.distributions import GaussianContextDistribution
 from rmsprl.errors import ConfigError, require
 
 
+def evaluation_contexts(
+    target: GaussianContextDistribution, context_space: gym.spaces.Box, episodes: int, seed: int
+) -> np.ndarray:
+    """The fixed evaluation contexts: ``episodes`` draws from ``target``, truncated to the
+    bounds, with ``seed`` (the same set for every method and seed, and for ``rmsprl-play``)."""
+    rng = np.random.default_rng(seed)
+    return target.sample(rng, episodes, context_space.low, context_space.high)
+
+
 class Evaluator:
     """Runs one episode per fixed target context and reports success rate and discounted return.
 
@@ -37,8 +46,7 @@ class Evaluator:
             raise ConfigError(
                 "episodes", f"must be an integer <= {limits.MAX_EVAL_EPISODES}, got {episodes}"
             )
-        rng = np.random.default_rng(seed)
-        self.contexts = target.sample(rng, episodes, context_space.low, context_space.high)
+        self.contexts = evaluation_contexts(target, context_space, episodes, seed)
         self.envs = [make_env() for _ in range(episodes)]
         self.seed = seed
         self.gamma = gamma

@@ -155,9 +155,12 @@ def contexts_to_play(
         return np.repeat(context[None], episodes, axis=0)
     from hydra.utils import instantiate
 
+    from rmsprl.evaluation import evaluation_contexts
+
     target = instantiate(cfg.case.target)
-    rng = np.random.default_rng(int(cfg.evaluation.seed))
-    drawn = target.sample(rng, int(cfg.evaluation.episodes), low, high)
+    drawn = evaluation_contexts(
+        target, context_space, int(cfg.evaluation.episodes), int(cfg.evaluation.seed)
+    )
     return drawn[:episodes]
 
 
