@@ -28,8 +28,11 @@ CONFIRM ?=
 # GROUP_JOBS groups at once). Its runs are learner=batched_sac runs, kept apart from SB3's.
 LAUNCHER ?= local
 HYDRA_LAUNCHER = $(if $(filter local,$(LAUNCHER)),basic,$(LAUNCHER))
-# basic (Hydra's) or optuna_grid (Optuna's grid sampler, conf/hydra/sweeper/optuna_grid.yaml).
+# basic (Hydra's), optuna_grid (Optuna's grid sampler, conf/hydra/sweeper/optuna_grid.yaml), or
+# tpe: an Optuna study of the grid's values with pruning, TRIALS trials (rmsprl/tuning.py;
+# at BUDGET=paper the cost printed is the full grid's, a bound).
 SWEEPER ?= basic
+TRIALS ?= 20
 # Seeds 1..SEEDS for every setting.
 SEEDS ?= 3
 # joblib: runs at once (-1: one per core).
@@ -53,6 +56,7 @@ LAUNCHER_ARGS_seed_groups = learner=batched_sac hydra.launcher.n_jobs=$(GROUP_JO
 LAUNCHER_ARGS_slurm = hydra.launcher.partition=$(PARTITION) hydra.launcher.timeout_min=$(TIME_MIN) \
 	hydra.launcher.cpus_per_task=$(CPUS) hydra.launcher.mem_gb=$(MEM_GB)
 LAUNCHER_ARGS_submitit_slurm = $(LAUNCHER_ARGS_slurm)
+SWEEPER_ARGS_tpe = hydra.sweeper.n_trials=$(TRIALS)
 
 # Figures 2-5, Tables 4-5 and the published-variant comparison, from runs (methods x seeds 1..SEEDS
 # at BUDGET, launched with LAUNCHER; finished runs are reused), written to results/<BUDGET>/
@@ -128,7 +132,7 @@ $(SWEEP_TARGETS): sweep-%: install
 		$(if $(CONFIRM),--confirm))
 	$(BIN)/python -m rmsprl -m --config-name $* budget=$(BUDGET) \
 		hydra/launcher=$(HYDRA_LAUNCHER) hydra/sweeper=$(SWEEPER) 'seed=range(1,$(shell expr $(SEEDS) + 1))' \
-		$(LAUNCHER_ARGS_$(LAUNCHER)) $(ARGS)
+		$(LAUNCHER_ARGS_$(LAUNCHER)) $(SWEEPER_ARGS_$(SWEEPER)) $(ARGS)
 
 sweep-report: install
 	$(BIN)/python -m rmsprl.analysis.sweep_report $(SWEEP_DIR) $(REPORT_ARGS)

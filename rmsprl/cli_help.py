@@ -36,6 +36,7 @@ LAUNCHERS = {
 SWEEPERS = {
     "basic": "every combination of the comma-separated values (Hydra's default)",
     "optuna_grid": "the same grid through Optuna's grid sampler (SQLite, resumable)",
+    "tpe": "an Optuna study of the grid's values: TPE, seeds averaged, pruned in rungs (SQLite)",
 }
 # The override names that are kept stable across versions: (key, schema of its group).
 OVERRIDES: tuple[tuple[str, type | None], ...] = (

@@ -40,6 +40,7 @@ MARKER_FILE = "finished.json"  # written last: the run is finished
 RUN_CONFIG_FILE = "run_config.yaml"  # the resolved config, written at the first start
 PROVENANCE_FILE = "provenance.json"  # the commit that started the run
 FAILURE_FILE = "failure.json"  # why the last attempt failed
+PRUNED_FILE = "pruned.json"  # a tuning study stopped this run early (rmsprl.tuning)
 CHECKPOINTS_DIR = "checkpoints"  # rmsprl.checkpoint: iteration_<k>/ each
 CHECKPOINT_PREFIX = "iteration_"
 HYDRA_DIR = ".hydra"  # config.yaml, hydra.yaml, overrides.yaml (rmsprl.hydra_run)
@@ -51,6 +52,7 @@ FORMAT_VERSION = 1
 # ``data`` and writes no ``policy.pth``.
 _SB3_MEMBERS = {"data"}
 FINISHED, INCOMPLETE, FAILED, MISSING = "finished", "incomplete", "failed", "missing"
+PRUNED = "pruned"  # finished at the iteration a tuning study stopped it: a shortened run
 
 
 # ------------------------------------------------------------------ where a run's directory is
@@ -244,7 +246,12 @@ def run_status(run_dir: Path, metrics: pd.DataFrame | None) -> tuple[str, str]:
         return FAILED, f"damaged: {err}"
     if marker is not None:
         problem = marker_problem(run_dir, marker)
-        return (FINISHED, "") if problem is None else (FAILED, f"damaged: {problem}")
+        if problem is not None:
+            return FAILED, f"damaged: {problem}"
+        pruned = read_pruned(run_dir)
+        if pruned is not None and pruned.get("iterations") == marker["iterations"]:
+            return PRUNED, f"stopped at iteration {pruned['iterations']} by {pruned.get('by')}"
+        return FINISHED, ""
     iterations = expected_iterations(run_dir)
     rows = 0 if metrics is None else len(metrics)
     legacy = (run_dir / POLICY_FILE).exists() and not checkpoint_directories(run_dir)
@@ -299,6 +306,37 @@ def read_marker(run_dir: Path) -> dict[str, Any] | None:
     ):
         raise MarkerError(f"{MARKER_FILE} is not a version-{FORMAT_VERSION} rmsprl marker")
     return marker
+
+
+def write_pruned(run_dir: Path, iterations: int, by: str, value: float) -> None:
+    """Record that a tuning study stopped the run finished at ``iterations`` early (pruned).
+
+    The record holds while the run stays at ``iterations``: a run grown past it is finished
+    again (:func:`run_status` then ignores the record; the tuner removes it before growing).
+    """
+    record = {"version": FORMAT_VERSION, "iterations": iterations, "by": by, "value": value}
+    atomic.write_text(run_dir / PRUNED_FILE, json.dumps(record, indent=1) + "\n")
+
+
+def read_pruned(run_dir: Path) -> dict[str, Any] | None:
+    """The pruned record of ``run_dir`` (:func:`write_pruned`), None when there is none or it
+    cannot be read (then the run counts by its marker alone)."""
+    try:
+        record = json.loads((run_dir / PRUNED_FILE).read_text())
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError) as err:
+        log.warning("%s: %s is unreadable (%r); ignored", run_dir, PRUNED_FILE, err)
+        return None
+    return record if isinstance(record, dict) else None
+
+
+def remove_pruned(run_dir: Path) -> None:
+    """Forget that the run was pruned (before it grows)."""
+    path = run_dir / PRUNED_FILE
+    if path.exists():
+        path.unlink()
+        atomic.fsync_path(run_dir)
 
 
 def marker_problem(run_dir: Path, marker: dict[str, Any]) -> str | None:

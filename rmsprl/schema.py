@@ -437,11 +437,21 @@ def compose_config(
     """The app's config (``conf/config.yaml``, or a sweep file's ``config_name``) with
     ``overrides``, composed as ``python -m rmsprl`` composes it, outside the app (reports,
     tools, tests)."""
+    from hydra.core.global_hydra import GlobalHydra
+
     register_configs()
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None, job_name=job_name):
-        return compose(
-            config_name, overrides=list(overrides), return_hydra_config=return_hydra_config
-        )
+    # Inside a running app (a tuning sweep writing its report) Hydra is initialised already:
+    # set it aside while composing, and put it back.
+    running = GlobalHydra.instance().hydra
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None, job_name=job_name):
+            return compose(
+                config_name, overrides=list(overrides), return_hydra_config=return_hydra_config
+            )
+    finally:
+        if running is not None:
+            GlobalHydra.instance().hydra = running
 
 
 def field_docs(schema: type) -> dict[str, str]:

@@ -52,7 +52,7 @@ def test_internal_groups_and_hydra_stock_text_are_not_shown(help_text):
     for internal in ("teacher_base", "learner_base", "protocol_case", "learner_study", "schema/"):
         assert internal not in help_text
     assert "Powered by Hydra" not in help_text and "== Config ==" not in help_text
-    assert "seed_groups" in help_text and "optuna_grid" in help_text
+    assert "seed_groups" in help_text and "optuna_grid" in help_text and "  tpe " in help_text
 
 
 def test_a_summary_is_the_first_sentence_of_the_opening_comment(tmp_path):

@@ -46,6 +46,7 @@ from rmsprl.run_files import (
     HYDRA_DIR,
     INCOMPLETE,
     METRICS_FILE,
+    PRUNED,
     read_metrics,
     run_status,
 )
@@ -53,8 +54,10 @@ from rmsprl.run_files import (
 log = logging.getLogger(__name__)
 
 SEED_KEY = "seed"
-# Overrides that change no result: not part of a setting.
-IGNORED_KEYS = frozenset({"runner.progress_bar"})
+# Overrides that are not part of a setting: the progress bar changes no result, and a run's
+# iterations may grow (a tuning study grows its trials' runs rung by rung).
+PROGRESS_BAR_KEY = "runner.progress_bar"
+IGNORED_KEYS = frozenset({PROGRESS_BAR_KEY, "runner.iterations"})
 
 
 class SweepReportError(Exception):
@@ -120,13 +123,14 @@ def setting_label(overrides: dict[str, str]) -> str:
     return ",".join(f"{k}={v}" for k, v in items)
 
 
-def load_sweep(root: str | Path) -> Sweep:
-    """Read every job of the multirun directory ``root`` (its overrides, status and metrics)."""
+def load_sweep(root: str | Path, job_dirs: Sequence[Path] | None = None) -> Sweep:
+    """Read every job of the multirun directory ``root`` (its overrides, status and metrics),
+    or only ``job_dirs``, job directories under ``root`` (a tuning study's)."""
     root = Path(root)
     if not root.is_dir():
         raise SweepReportError(f"{root}: not a directory")
     jobs, tables, keys = [], [], {}
-    for job_dir in find_jobs(root):
+    for job_dir in find_jobs(root) if job_dirs is None else sorted(map(Path, job_dirs)):
         lines, choices = read_job(job_dir)
         overrides = parse_overrides(lines)
         metrics = read_metrics(job_dir / METRICS_FILE)
@@ -162,6 +166,20 @@ def load_sweep(root: str | Path) -> Sweep:
     return Sweep(root=root, jobs=job_table, metrics=metrics)
 
 
+def seed_mean_curve(metrics: pd.DataFrame, metric: str, x: str) -> pd.DataFrame:
+    """One setting's curve: the mean over its jobs (seeds) of ``metric`` at each ``x`` that
+    every job evaluated, sorted by ``x`` (index), with columns ``value`` and ``iteration``.
+
+    ``metrics`` holds the jobs' rows with a ``job`` column; rows without ``metric`` are left out.
+    """
+    metrics = metrics.dropna(subset=[metric])
+    n_jobs = metrics.job.nunique()
+    points = metrics.groupby(x).agg(
+        value=(metric, "mean"), n=(metric, "size"), iteration=("iteration", "first")
+    )
+    return points[points.n == n_jobs].sort_index()[["value", "iteration"]]
+
+
 def rank_settings(sweep: Sweep, criterion: Criterion = Criterion()) -> pd.DataFrame:
     """Rank the sweep's settings, best first, by the supplement's criterion made precise.
 
@@ -186,15 +204,11 @@ def rank_settings(sweep: Sweep, criterion: Criterion = Criterion()) -> pd.DataFr
         )
     rows: list[dict[str, Any]] = []
     for label, group in metrics.groupby("setting", sort=True):
-        n_seeds = group.job.nunique()
-        points = group.groupby(x).agg(
-            value=(metric, "mean"), n=(metric, "size"), iteration=("iteration", "first")
-        )
-        points = points[points.n == n_seeds].sort_index()
+        points = seed_mean_curve(group, metric, x)
         rows.append(
             {
                 "setting": label,
-                "seeds": n_seeds,
+                "seeds": group.job.nunique(),
                 "_x": points.index.to_numpy(dtype=float),
                 "_curve": points.value.to_numpy(dtype=float),
                 "_iteration": points.iteration.to_numpy(),
@@ -284,7 +298,7 @@ def best_config(sweep: Sweep, setting: str, out_dir: Path) -> str:
     parsed = [
         o
         for o in OverridesParser.create().parse_overrides(lines)
-        if o.key_or_group != SEED_KEY and o.key_or_group not in IGNORED_KEYS
+        if o.key_or_group not in (SEED_KEY, PROGRESS_BAR_KEY)  # the run's iterations stay
     ]
     values = [o for o in parsed if o.key_or_group not in groups]
     other_groups = [
@@ -318,7 +332,7 @@ def write_report(sweep: Sweep, ranking: pd.DataFrame, out: Path) -> list[Path]:
     counts = sweep.jobs.status.value_counts()
     summary = (
         f"{len(sweep.jobs)} jobs: {counts.get(FINISHED, 0)} finished, {counts.get(FAILED, 0)} "
-        f"failed, {counts.get(INCOMPLETE, 0)} incomplete.\n\n"
+        f"failed, {counts.get(INCOMPLETE, 0)} incomplete{_pruned(counts)}.\n\n"
         f"Criterion: {ranking.attrs['criterion']}. "
         f"Best final value {ranking.attrs['best_final']:.4g}, "
         f"threshold {ranking.attrs['threshold']:.4g}.\n\n"
@@ -330,6 +344,13 @@ def write_report(sweep: Sweep, ranking: pd.DataFrame, out: Path) -> list[Path]:
     best = out / "tuned" / "best.yaml"
     best.write_text(best_config(sweep, ranking.setting.iloc[0], out))
     return [*paths, best]
+
+
+def _pruned(counts: pd.Series) -> str:
+    """ ", N pruned" when a tuning study stopped some of the jobs early (rmsprl.tuning)."""
+    return (
+        f", {counts[PRUNED]} pruned (stopped early by a tuning study)" if PRUNED in counts else ""
+    )
 
 
 def _failures_md(sweep: Sweep) -> str:
@@ -374,7 +395,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     counts = sweep.jobs.status.value_counts()
     print(
         f"{sweep.root}: {len(sweep.jobs)} jobs, {counts.get(FINISHED, 0)} finished, "
-        f"{counts.get(FAILED, 0)} failed, {counts.get(INCOMPLETE, 0)} incomplete"
+        f"{counts.get(FAILED, 0)} failed, {counts.get(INCOMPLETE, 0)} incomplete{_pruned(counts)}"
     )
     print(f"criterion: {ranking.attrs['criterion']}")
     shown = ranking.drop(columns=["setting"]) if sweep.varying_keys else ranking

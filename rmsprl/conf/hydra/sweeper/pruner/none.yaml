@@ -1,0 +1,2 @@
+# No pruning: every trial runs in full (TPE alone).
+_target_: optuna.pruners.NopPruner
