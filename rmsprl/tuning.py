@@ -303,6 +303,8 @@ class Tuner:
                     asked = self._ask()
                     if self._place(asked, active):
                         active.append(asked)
+                    if asked.leader is not None:
+                        break  # it drew a running setting: ask again once that one has results
                 if not active:
                     break
                 self._round(active)

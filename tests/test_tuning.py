@@ -283,6 +283,22 @@ def test_a_setting_asked_for_again_takes_the_earlier_values_without_a_launch(tmp
     assert sum(len(batch) for batch in runs.launched) == 2 * 3 * trials["teacher.epsilon"].nunique()
 
 
+def test_a_running_setting_drawn_again_waits_for_it_and_runs_once(tmp_path):
+    runs = FakeRuns(tmp_path / "sweep")
+    order = ("0.04", "0.04", "0.03")
+    tuner = make_tuner(
+        tmp_path, runs, n_trials=3, n_jobs=2, order=order, pruner=optuna.pruners.NopPruner()
+    )
+    tuner.run()
+    trials = trials_table(tmp_path)
+    assert trials.state.tolist() == ["complete"] * 3
+    assert pd.isna(trials.same_as[0]) and trials.same_as[1] == 0
+    assert trials.env_steps.tolist() == [1600, 0, 1600]
+    assert trials.value[1] == trials.value[0]
+    # The drawn-again trial did not fill a slot: the first rung ran trial 0 alone.
+    assert runs.launched[0] == ["runner.iterations=2"] * 2
+
+
 def test_an_interrupted_study_continues_from_sqlite_and_its_runs(tmp_path):
     runs = FakeRuns(tmp_path / "sweep", stop_after=4)
     with pytest.raises(KeyboardInterrupt):
@@ -474,6 +490,7 @@ def test_the_measurement_ranks_the_studys_setting_in_the_grid(tmp_path):
     make_tuner(tmp_path, runs, n_trials=4, order=ORDER).run()
     out = tmp_path / "measured"
     argv = [str(grid.root), str(runs.root), "--out", str(out), "--made-with", "Made by a test."]
+    argv += ["--bootstrap", "10"]
     assert tuning_study_main(argv) == 0
     m = measure(out)
     assert m["found"] == {"teacher.epsilon": "0.04"} and m["found_grid_rank"] == 1

@@ -32,6 +32,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from rmsprl.analysis.markdown import image, markdown_table, section
@@ -39,6 +40,7 @@ from rmsprl.analysis.plots import figure_grid, save_figure
 from rmsprl.analysis.stats import normalized_area
 from rmsprl.analysis.sweep_report import (
     Criterion,
+    Sweep,
     SweepReportError,
     load_sweep,
     rank_settings,
@@ -55,6 +57,8 @@ GRID_RANKING, GRID_CURVES, STUDY_RANKING = (
     "study_ranking.csv",
 )
 MEASUREMENT, FIGURE, PAGE = "measurement.json", "tuning.png", "README.md"
+GRID_BOOTSTRAP = "grid_bootstrap.csv"  # the grid's ranking with its seeds resampled
+BOOTSTRAP_REPS = 200
 TOP = 3  # the goal: a top-3 setting of the grid
 
 
@@ -72,7 +76,14 @@ def key_of(label: str, dims: Sequence[str]) -> tuple[str, ...]:
 # ------------------------------------------------------------------------ reading the two sweeps
 
 
-def collect(grid_dir: Path, study_dir: Path, study: str | None, out: Path, made_with: str) -> None:
+def collect(
+    grid_dir: Path,
+    study_dir: Path,
+    study: str | None,
+    out: Path,
+    made_with: str,
+    bootstrap: int = BOOTSTRAP_REPS,
+) -> None:
     """Rank the grid, read the study, and write the measurement's files to ``out``."""
     criterion = Criterion()
     grid = load_sweep(grid_dir)
@@ -91,6 +102,7 @@ def collect(grid_dir: Path, study_dir: Path, study: str | None, out: Path, made_
     ]
     out.mkdir(parents=True, exist_ok=True)
     ranking.to_csv(out / GRID_RANKING, index=False)
+    bootstrap_ranks(grid, bootstrap).to_csv(out / GRID_BOOTSTRAP, index=False)
     pd.concat(curves, ignore_index=True).to_csv(out / GRID_CURVES, index=False)
     grid_steps = int(grid.metrics.groupby("job").env_steps.max().sum())
     tuning = study_dir / TUNING_DIR
@@ -115,6 +127,29 @@ def collect(grid_dir: Path, study_dir: Path, study: str | None, out: Path, made_
         "made_with": made_with,
     }
     (out / MEASUREMENT).write_text(json.dumps(record, indent=1) + "\n")
+
+
+def bootstrap_ranks(grid: Sweep, reps: int, seed: int = 0) -> pd.DataFrame:
+    """The grid's ranking redone ``reps`` times, each setting's seeds drawn with replacement
+    from its finished seeds: how much of the ranking is the seeds' noise. One row per
+    repetition and setting (``rep``, ``setting``, ``rank``)."""
+    rng = np.random.default_rng(seed)
+    finished = grid.jobs[grid.jobs.status == FINISHED]
+    by_job = dict(tuple(grid.metrics.groupby("job")))
+    out = []
+    for rep in range(reps):
+        jobs, metrics = [], []
+        for _, members in finished.groupby("setting"):
+            for i, job in enumerate(rng.choice(members.job.to_numpy(), size=len(members))):
+                name = f"{job}#{i}"
+                jobs.append(members[members.job == job].assign(job=name))
+                metrics.append(by_job[job].assign(job=name))
+        table = pd.concat(jobs, ignore_index=True)
+        table.attrs = grid.jobs.attrs
+        sample = Sweep(root=grid.root, jobs=table, metrics=pd.concat(metrics, ignore_index=True))
+        ranking = rank_settings(sample)
+        out.append(ranking[["setting", "rank"]].assign(rep=rep))
+    return pd.concat(out, ignore_index=True)
 
 
 # ------------------------------------------------------------------------ the measurement
@@ -158,6 +193,11 @@ def measure(out: Path) -> dict[str, Any]:
     per_setting = record["grid_env_steps"] / n
     distinct = complete[complete[SAME_AS].isna()]
     k_same_steps = int(spent // per_setting)
+    boot = pd.read_csv(out / GRID_BOOTSTRAP, dtype={"setting": str})
+    boot_key = boot.setting.map(lambda s: key_of(s, dims))
+    found_ranks = boot["rank"][boot_key == found_key]
+    first = grid.sort_values("rank").setting.iloc[0]
+    first_ranks = boot["rank"][boot.setting == first]
     expected, p_top = random_search_rank(n, k_same_steps)
     return {
         **record,
@@ -176,6 +216,10 @@ def measure(out: Path) -> dict[str, Any]:
         "random_k": k_same_steps,
         "random_expected_rank": expected,
         "random_p_top": p_top,
+        "bootstrap_reps": int(boot.rep.nunique()),
+        "found_rank_interval": tuple(np.percentile(found_ranks, [2.5, 50, 97.5])),
+        "found_p_top": float((found_ranks <= TOP).mean()),
+        "first_p_top": float((first_ranks <= TOP).mean()),
         "grid": grid,
     }
 
@@ -242,6 +286,7 @@ def page(out: Path, m: dict[str, Any]) -> str:
         "seeds",
     ]
     states = ", ".join(f"{v} {k}" for k, v in m["states"].items())
+    lo_med_hi = m["found_rank_interval"]
     random = f"random search, same env steps ({m['random_k']} full settings)"
     rows = pd.DataFrame(
         [
@@ -257,6 +302,16 @@ def page(out: Path, m: dict[str, Any]) -> str:
             ),
             ("the study's setting (its report's rank 1)", found),
             ("its rank in the grid", f"{m['found_grid_rank']} of {m['grid_settings']}"),
+            (
+                f"its rank with the grid's seeds resampled ({m['bootstrap_reps']} times): "
+                f"median [95 % interval], P(top {TOP})",
+                f"{lo_med_hi[1]:.0f} [{lo_med_hi[0]:.0f}, {lo_med_hi[2]:.0f}], "
+                f"{m['found_p_top']:.0%}",
+            ),
+            (
+                f"the grid's own rank 1, seeds resampled: P(top {TOP})",
+                f"{m['first_p_top']:.0%}",
+            ),
             ("rank of Optuna's best trial (largest value)", m["optuna_best_grid_rank"]),
             ("best grid rank among its complete trials", m["best_complete_grid_rank"]),
             (
@@ -304,6 +359,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--made-with", default="", help="how the two sweeps were made (the page's first paragraph)"
     )
     parser.add_argument(
+        "--bootstrap",
+        type=int,
+        default=BOOTSTRAP_REPS,
+        help="resamples of the grid's seeds (default: %(default)s)",
+    )
+    parser.add_argument(
         "--rebuild", type=Path, metavar="DIR", help="rewrite DIR's figure and page from its files"
     )
     args = parser.parse_args(argv)
@@ -315,7 +376,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         out = args.out
         try:
-            collect(args.grid_dir, args.study_dir, args.study, out, args.made_with)
+            collect(args.grid_dir, args.study_dir, args.study, out, args.made_with, args.bootstrap)
         except SweepReportError as err:
             print(f"tuning_study: {err}", file=sys.stderr)
             return 2

@@ -12,3 +12,6 @@ sampler:
   _target_: optuna.samplers.TPESampler
   seed: 0               # the study's draws (same seed and results: the same study)
   n_startup_trials: 5   # random settings before TPE models the results
+  # Trials still running count as bad results, so that trials run together (n_jobs > 1)
+  # draw different settings instead of the same one again.
+  constant_liar: true
