@@ -102,7 +102,11 @@ def collect(
     ]
     out.mkdir(parents=True, exist_ok=True)
     ranking.to_csv(out / GRID_RANKING, index=False)
-    bootstrap_ranks(grid, bootstrap).to_csv(out / GRID_BOOTSTRAP, index=False)
+    boot = bootstrap_ranks(grid, bootstrap)  # settings as their row in grid_ranking.csv
+    row_of = {label: i for i, label in enumerate(ranking.setting)}
+    boot.assign(setting=boot.setting.map(row_of)).rename(columns={"setting": "grid_row"}).to_csv(
+        out / GRID_BOOTSTRAP, index=False
+    )
     pd.concat(curves, ignore_index=True).to_csv(out / GRID_CURVES, index=False)
     grid_steps = int(grid.metrics.groupby("job").env_steps.max().sum())
     tuning = study_dir / TUNING_DIR
@@ -172,7 +176,10 @@ def measure(out: Path) -> dict[str, Any]:
     trials = pd.read_csv(out / TRIALS_FILE, dtype=str)
     study_ranking = pd.read_csv(out / STUDY_RANKING, dtype={"setting": str})
     dims = list(trials.columns[2 : list(trials.columns).index("iterations")])
-    grid_rank = {key_of(s, dims): int(r) for s, r in zip(grid.setting, grid["rank"], strict=True)}
+    ranked = grid.dropna(subset=["rank"])  # a setting with no finished seed has no rank
+    grid_rank = {
+        key_of(s, dims): int(r) for s, r in zip(ranked.setting, ranked["rank"], strict=True)
+    }
     trials["grid_rank"] = [
         grid_rank.get(tuple(row[d] for d in dims)) for _, row in trials.iterrows()
     ]
@@ -193,7 +200,8 @@ def measure(out: Path) -> dict[str, Any]:
     per_setting = record["grid_env_steps"] / n
     distinct = complete[complete[SAME_AS].isna()]
     k_same_steps = int(spent // per_setting)
-    boot = pd.read_csv(out / GRID_BOOTSTRAP, dtype={"setting": str})
+    boot = pd.read_csv(out / GRID_BOOTSTRAP)
+    boot["setting"] = grid.setting.to_numpy()[boot.grid_row.to_numpy()]
     boot_key = boot.setting.map(lambda s: key_of(s, dims))
     found_ranks = boot["rank"][boot_key == found_key]
     first = grid.sort_values("rank").setting.iloc[0]
@@ -204,20 +212,25 @@ def measure(out: Path) -> dict[str, Any]:
         "dims": dims,
         "trials": trials,
         "found": dict(zip(dims, found_key, strict=True)),
-        "found_grid_rank": grid_rank[found_key],
-        "optuna_best_grid_rank": int(complete.loc[complete.value.idxmax(), "grid_rank"]),
+        "found_grid_rank": grid_rank.get(found_key),
+        "unranked": len(grid) - len(ranked),
+        "optuna_best_grid_rank": complete.loc[complete.value.idxmax(), "grid_rank"],
         "study_env_steps": spent,
         "share": spent / record["grid_env_steps"],
         "n_trials": len(trials),
         "states": trials.state.value_counts().to_dict(),
         "repeats": int(trials[SAME_AS].notna().sum()),
         "distinct_complete": len(distinct),
-        "best_complete_grid_rank": int(complete.grid_rank.min()),
+        "best_complete_grid_rank": complete.grid_rank.min(),
         "random_k": k_same_steps,
         "random_expected_rank": expected,
         "random_p_top": p_top,
         "bootstrap_reps": int(boot.rep.nunique()),
-        "found_rank_interval": tuple(np.percentile(found_ranks, [2.5, 50, 97.5])),
+        "found_rank_interval": (
+            tuple(np.percentile(found_ranks, [2.5, 50, 97.5]))
+            if len(found_ranks)
+            else (math.nan,) * 3
+        ),
         "found_p_top": float((found_ranks <= TOP).mean()),
         "first_p_top": float((first_ranks <= TOP).mean()),
         "grid": grid,
@@ -290,7 +303,10 @@ def page(out: Path, m: dict[str, Any]) -> str:
     random = f"random search, same env steps ({m['random_k']} full settings)"
     rows = pd.DataFrame(
         [
-            ("settings in the grid", m["grid_settings"]),
+            (
+                "settings in the grid (unranked: no finished seed)",
+                f"{m['grid_settings']} ({m['unranked']})",
+            ),
             ("grid: runs, env steps", f"{m['grid_jobs']}, {m['grid_env_steps']:,}"),
             (
                 "study: trials (states)",
