@@ -392,7 +392,8 @@ TINY_TUNING = [
 ]
 
 
-def run_tuning(sweep_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
+def run_sweep(sweep_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
+    """``python -m rmsprl -m -cn two_door_rm_sprl`` into ``sweep_dir``."""
     return subprocess.run(
         [
             sys.executable,
@@ -401,9 +402,7 @@ def run_tuning(sweep_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
             "-m",
             "-cn",
             "two_door_rm_sprl",
-            "hydra/sweeper=tpe",
             f"hydra.sweep.dir={sweep_dir}",
-            *TINY_TUNING,
             *overrides,
         ],
         cwd=REPO,
@@ -411,6 +410,10 @@ def run_tuning(sweep_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
         text=True,
         timeout=600,
     )
+
+
+def run_tuning(sweep_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
+    return run_sweep(sweep_dir, "hydra/sweeper=tpe", *TINY_TUNING, *overrides)
 
 
 def test_a_tiny_study_through_hydra_resumes_and_its_runs_are_the_grids(tmp_path):
@@ -443,22 +446,7 @@ def test_a_tiny_study_through_hydra_resumes_and_its_runs_are_the_grids(tmp_path)
         for a in TINY_TUNING
         if not a.startswith("hydra.sweeper")
     ]
-    grid = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "rmsprl",
-            "-m",
-            "-cn",
-            "two_door_rm_sprl",
-            f"hydra.sweep.dir={grid_dir}",
-            *grid_args,
-        ],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    grid = run_sweep(grid_dir, *grid_args)
     assert grid.returncode == 0, grid.stderr[-3000:]
     for seed_dir in grid_dir.glob("*seed=*"):
         assert metrics_rows(sweep_dir / seed_dir.name) == metrics_rows(seed_dir)
