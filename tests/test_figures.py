@@ -289,3 +289,71 @@ def test_the_run_command_is_one_multirun_of_rmsprl(tmp_path):
         "a=1",
         "hydra.x=y",
     ]
+
+
+def test_interquartile_mean_bootstrap_and_time_to_a_level():
+    assert stats.interquartile_mean([0, 1, 2, 3, 100]) == pytest.approx(2.0)  # 1, 2, 3
+    assert stats.interquartile_mean([5, 1, 2, 4, 3, 0, 100, 6]) == pytest.approx(3.5)  # 2..5
+    values = [0.9, 1.0, 1.0, 0.95, 0.2, 0.97]
+    low, high = stats.bootstrap_interval(values)
+    assert low <= stats.interquartile_mean(values) <= high and 0.2 <= low < high <= 1.0
+    assert stats.bootstrap_interval(values) == (low, high)  # seeded
+    assert np.isnan(stats.bootstrap_interval([1.0])).all()
+    low, high = stats.bootstrap_interval(values, np.median)  # any statistic taking axis=
+    assert low <= np.median(values) <= high
+    nan = float("nan")
+    assert stats.first_at_or_above([1, 2, 3], [0.1, 0.9, 0.95], 0.9) == 2
+    assert np.isnan(stats.first_at_or_above([1, 2], [nan, 0.5], 0.9))
+    assert stats.median_reached([3, 1, nan]) == 3  # the never-reached seed counts as last
+    assert stats.median_reached([1, nan, nan]) == np.inf
+    assert stats.sooner_test([1, 2, 3, 4], [5, 6, nan, nan]) < 0.05
+    assert stats.sooner_test([5, 6, nan, nan], [1, 2, 3, 4]) > 0.5
+    assert np.isnan(stats.sooner_test([nan, nan], [nan]))
+
+
+def success_rows(reach: int | None, iterations: int = 6) -> list[dict]:
+    """Success 0 until iteration ``reach``, then 1 (never when None); return = success."""
+    s = [1.0 if reach is not None and k + 1 >= reach else 0.0 for k in range(iterations)]
+    return [{**row, "kl_to_target": 1.0 / row["iteration"]} for row in curve_rows(s, s)]
+
+
+@pytest.mark.parametrize(
+    ("seeds", "other_reach", "verdict"),
+    [
+        (4, 4, "**Agrees**: RM-guided SPRL is first (median iteration 2)"),
+        (3, 4, "**Agrees on the medians only**"),  # 3 against 3: the smallest p is 0.05
+        (3, 2, "**Disagrees**"),
+    ],
+)
+def test_figure2_milestones_intervals_and_the_paper(tmp_path, seeds, other_reach, verdict):
+    exp = EXPERIMENTS["fig2"]
+    assert "rm_sprl_published" in exp.teachers and exp.x == "env_steps"
+    for teacher in exp.teachers:
+        for seed in range(1, seeds + 1):
+            if teacher == "rm_sprl":
+                reach = 2
+            elif teacher == "default":
+                reach = None  # never reaches 90 %
+            else:
+                reach = other_reach + (seed == 1)  # seed 1 a little later
+            write_run(tmp_path, "two_door", teacher, seed, success_rows(reach))
+    out = tmp_path / "out"
+    text = make_products("fig2", "quick", list(range(1, seeds + 1)), tmp_path, out)
+    for name in ("fig2.png", "fig2_curricula.png", "fig2_milestones.csv", "fig2_final.csv"):
+        assert (out / name).stat().st_size > 0
+    marks = pd.read_csv(out / "fig2_milestones.csv").set_index("method")
+    assert marks.loc["RM-guided SPRL", "90%: median"] == "0.0002 M"  # 200 env steps
+    assert marks.loc["RM-guided SPRL", "reached 90% (seeds)"] == seeds
+    assert marks.loc["Default", "reached 50% (seeds)"] == 0
+    assert marks.loc["Default", "90%: median"] == "not reached"
+    final = pd.read_csv(out / "fig2_final.csv")
+    rm = final[(final.method == "RM-guided SPRL") & (final.metric == "eval_success")].iloc[0]
+    assert (rm.seeds, rm.IQM, rm["95 % CI low"], rm["95 % CI high"]) == (seeds, 1.0, 1.0, 1.0)
+    sooner = pd.read_csv(out / "fig2_sooner.csv").set_index("method")
+    assert sooner.loc["Default", "RM-guided sooner?"] == (
+        "sooner (p < 0.05)" if seeds == 4 else "not shown"
+    )
+    assert "Beside the paper" in text and "published code, Intermediate SPRL" in text
+    assert verdict in text
+    curricula = pd.read_csv(out / "fig2_curricula.csv")  # the self-paced methods only
+    assert set(curricula.method) == {figures.METHODS[t] for t in exp.curriculum_teachers}

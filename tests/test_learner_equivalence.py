@@ -61,3 +61,40 @@ def test_app_runs_are_read_and_reported(tmp_path):
     assert (out / "equivalence.png").stat().st_size > 0
     main(["--no-run", "--out", str(out)])  # rebuilt from curves.csv alone
     assert (out / "README.md").read_text() == page
+
+
+def write_run(folder, iterations: int, seed: int) -> None:
+    folder.mkdir(parents=True)
+    lines = ["iteration,env_steps,eval_return"]
+    lines += [f"{i},{100 * i},{0.2 * i + seed}" for i in range(1, iterations + 1)]
+    (folder / "metrics.csv").write_text("\n".join(lines) + "\n")
+
+
+def test_runs_of_different_lengths_are_compared_at_one_iteration(tmp_path):
+    # a results folder's layout, learner/seed<N>/metrics.csv: SB3 to 4, the group to 6
+    for seed in (1, 2):
+        write_run(tmp_path / "sb3" / f"seed{seed}", 4, seed)
+        write_run(tmp_path / "group" / f"seed{seed}", 6, seed)
+    dirs = {"sb3_sac": tmp_path / "sb3", "batched_sac": tmp_path / "group"}
+    assert read_app_runs(dirs).groupby("learner").iteration.max().to_dict() == {
+        "batched_sac": 6, "sb3_sac": 4
+    }  # fmt: skip
+    cut = read_app_runs(dirs, until_iteration=4)
+    assert set(cut.iteration) == {1, 2, 3, 4} and len(cut) == 16
+    seeds, table = summarise(cut, "eval_return")
+    assert set(seeds.final) == {0.8 + 1, 0.8 + 2}  # iteration 4's values, not the group's 6th
+    with pytest.raises(ValueError, match=r"--until-iteration 5: .*sb3.*seed1.* has 4 iterations"):
+        read_app_runs(dirs, until_iteration=5)
+
+
+def test_a_run_short_of_until_iteration_is_refused_before_writing(tmp_path, capsys):
+    for seed in (1, 2):
+        write_run(tmp_path / "sb3" / f"seed{seed}", 4, seed)
+        write_run(tmp_path / "group" / f"seed{seed}", 6, seed)
+    out = tmp_path / "report"
+    args = ["--runs", str(tmp_path / "sb3"), str(tmp_path / "group"), "--out", str(out)]
+    with pytest.raises(SystemExit):
+        main([*args, "--until-iteration", "5"])
+    assert "has 4 iterations" in capsys.readouterr().err and not out.exists()
+    main([*args, "--until-iteration", "4"])
+    assert "up to iteration 4" in (out / "README.md").read_text()

@@ -41,8 +41,18 @@ from rmsprl.analysis import plots
 from rmsprl.analysis.cost import NOT_CONFIRMED, confirmed, unfinished_cost
 from rmsprl.analysis.launch import launch_runs
 from rmsprl.analysis.markdown import bullet_list, image, link, markdown_table, section
+from rmsprl.analysis.paper import CLAIMS
 from rmsprl.analysis.runs import Run, final_values, find_runs, run_target, seed_quantiles
-from rmsprl.analysis.stats import first_at_or_below, nan_median, welch_tests
+from rmsprl.analysis.stats import (
+    bootstrap_interval,
+    first_at_or_above,
+    first_at_or_below,
+    interquartile_mean,
+    median_reached,
+    nan_median,
+    sooner_test,
+    welch_tests,
+)
 from rmsprl.provenance import git_commit
 
 log = logging.getLogger(__name__)
@@ -83,6 +93,7 @@ class Experiment:
     products: tuple[Callable[[Experiment, str, dict[str, list[Run]], Path], str], ...]
     metrics: tuple[str, ...] = ("eval_success", "eval_return")  # curves, first = Welch's test
     x: str = "iteration"
+    curriculum_teachers: tuple[str, ...] | None = None  # whose curricula are drawn; None: all
 
 
 # ----------------------------------------------------------------------------- products
@@ -115,6 +126,7 @@ def curves(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) ->
 
 def curricula(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
     """Per case: the curricula's mean and variance per coordinate over iterations, target dashed."""
+    teachers = exp.curriculum_teachers or exp.teachers
     parts = []
     for panel, case in zip("abcdefgh", exp.cases, strict=False):
         target = run_target(case, runs[case])
@@ -131,7 +143,7 @@ def curricula(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path)
                 plots.plot_seed_bands(
                     seed_quantiles(with_variance, column, "iteration"),
                     "iteration",
-                    exp.teachers,
+                    teachers,
                     STYLES,
                     xlabel="curriculum iteration",
                     ylabel=label,
@@ -185,6 +197,213 @@ def welch(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> 
     )
 
 
+# The success levels whose first crossing a milestone table reports, and the one a sooner test
+# compares methods at.
+MILESTONES = (0.5, 0.9)
+SOONER_LEVEL = 0.9
+BOOTSTRAP_REPS = 2000
+
+
+def _finished(runs: Sequence[Run], teacher: str) -> list[Run]:
+    return sorted((r for r in runs if r.teacher == teacher and r.finished), key=lambda r: r.seed)
+
+
+def _reached(run: Run, level: float) -> float:
+    """The env steps at which ``run``'s evaluation success first reached ``level`` (NaN: never)."""
+    m = run.metrics.dropna(subset=["eval_success"])
+    return first_at_or_above(m.env_steps, m.eval_success, level)
+
+
+def _steps(value: float) -> str:
+    return "not reached" if not np.isfinite(value) else f"{value / 1e6:.3g} M"
+
+
+def milestones(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
+    """Per method, the env steps at which evaluation success first reached 50 % and 90 %:
+    how many seeds reached it, the median over seeds (a seed that never did counts as later than
+    every one that did) and the range."""
+    (case,) = exp.cases
+    rows = []
+    for teacher in exp.teachers:
+        done = _finished(runs[case], teacher)
+        if not done:
+            continue
+        row: dict[str, object] = {"method": _label(teacher), "seeds": len(done)}
+        for level in MILESTONES:
+            times = np.array([_reached(r, level) for r in done])
+            reached = times[np.isfinite(times)]
+            row[f"reached {level:.0%} (seeds)"] = len(reached)
+            row[f"{level:.0%}: median"] = _steps(median_reached(times))
+            row[f"{level:.0%}: first"] = _steps(reached.min()) if len(reached) else "not reached"
+            row[f"{level:.0%}: last"] = (
+                _steps(times.max()) if len(reached) == len(done) else ("not reached")
+            )
+        rows.append(row)
+    table = _write_table(pd.DataFrame(rows), out / f"{name}_milestones.csv")
+    note = (
+        "\nEnv steps per seed at the first evaluation with success at or above the level "
+        "(median, first and last seed over the seeds that finished); a seed that never reached "
+        "it counts as later than every seed that did, so the median is `not reached` when half "
+        "of the seeds or more never reached it.\n"
+    )
+    return section("Env steps to 50 % and 90 % success", table + note, 4)
+
+
+def sooner(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
+    """Does RM-guided SPRL reach 90 % success sooner than each other method? Mann–Whitney's U
+    test, one-sided, on the seeds' env steps to the level (never reached: later than all)."""
+    (case,) = exp.cases
+    times = {
+        t: np.array([_reached(r, SOONER_LEVEL) for r in _finished(runs[case], t)])
+        for t in exp.teachers
+    }
+    ref = times.get(REFERENCE, np.array([]))
+    rows = []
+    for teacher, t in times.items():
+        if teacher == REFERENCE or not len(t) or not len(ref):
+            continue
+        p = sooner_test(ref, t)
+        verdict = (
+            "neither reached it"
+            if np.isnan(p)
+            else ("sooner (p < 0.05)" if p < 0.05 else "not shown")
+        )
+        rows.append(
+            {
+                "method": _label(teacher),
+                "seeds (method, RM-guided)": f"{len(t)}, {len(ref)}",
+                f"reached {SOONER_LEVEL:.0%} (method)": int(np.isfinite(t).sum()),
+                f"reached {SOONER_LEVEL:.0%} (RM-guided)": int(np.isfinite(ref).sum()),
+                "median (method)": _steps(median_reached(t)),
+                "median (RM-guided)": _steps(median_reached(ref)),
+                "p (RM-guided sooner)": p,
+                "RM-guided sooner?": verdict,
+            }
+        )
+    if not rows:
+        return ""
+    table = _write_table(pd.DataFrame(rows), out / f"{name}_sooner.csv")
+    return section(
+        f"Does {_label(REFERENCE)} reach {SOONER_LEVEL:.0%} success sooner?",
+        table
+        + "\nMann–Whitney's U test, one-sided, of the RM-guided seeds' env steps to the level "
+        "against the method's; a seed that never reached it ranks after every seed that did.\n",
+        4,
+    )
+
+
+def final_intervals(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
+    """Per method and metric, the final value's interquartile mean over seeds with its 95 %
+    percentile bootstrap interval (rliable's convention), the mean and the median."""
+    (case,) = exp.cases
+    rows = []
+    for metric in exp.metrics:
+        for teacher, values in final_values(runs[case], metric).items():
+            v = np.asarray(values)
+            low, high = bootstrap_interval(v, interquartile_mean, BOOTSTRAP_REPS)
+            rows.append(
+                {
+                    "metric": metric,
+                    "method": _label(teacher),
+                    "seeds": len(v),
+                    "IQM": interquartile_mean(v),
+                    "95 % CI low": low,
+                    "95 % CI high": high,
+                    "mean": v.mean(),
+                    "median": float(np.median(v)),
+                }
+            )
+    table = _write_table(pd.DataFrame(rows), out / f"{name}_final.csv")
+    return section(
+        "Final values: interquartile mean and 95 % bootstrap interval over seeds",
+        table + f"\nPercentile bootstrap over seeds, {BOOTSTRAP_REPS} resamples, seed 0.\n",
+        4,
+    )
+
+
+def _iteration_reached(run: Run, level: float) -> float:
+    m = run.metrics.dropna(subset=["eval_success"])
+    return first_at_or_above(m.iteration, m.eval_success, level)
+
+
+def beside_the_paper(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
+    """The paper's claim about this figure, the published code's reference curves, and whether
+    this reproduction agrees: which method reaches 90 % success first (seed medians), and
+    whether the paper's fastest method is significantly sooner than each other method."""
+    claim = CLAIMS[name]
+    (case,) = exp.cases
+    reached = {
+        t: np.array([_iteration_reached(r, SOONER_LEVEL) for r in _finished(runs[case], t)])
+        for t in exp.teachers
+    }
+    reached = {t: v for t, v in reached.items() if len(v)}
+    lines = [f"The paper: {claim.claim} ({claim.source}).\n"]
+    if claim.reference:
+        iterations = sorted({i for c in claim.reference for i, _ in c.success})
+        table = pd.DataFrame(
+            {"iteration": iterations}
+            | {
+                c.label: [dict(c.success).get(i, np.nan) for i in iterations]
+                for c in claim.reference
+            }
+        )
+        lines.append(
+            f"The published code's runs ({claim.reference[0].settings}), evaluation success:\n\n"
+            + markdown_table(table, missing="—")
+            + "\n"
+        )
+    order = sorted(reached, key=lambda t: median_reached(reached[t]))
+    rows = [
+        {
+            "method": _label(t),
+            "seeds": len(reached[t]),
+            f"reached {SOONER_LEVEL:.0%} (seeds)": int(np.isfinite(reached[t]).sum()),
+            f"iteration at {SOONER_LEVEL:.0%}, median": median_reached(reached[t]),
+        }
+        for t in order
+    ]
+    if rows:
+        lines.append(
+            f"This reproduction, the first iteration at {SOONER_LEVEL:.0%} success, methods in "
+            "order (`inf`: half of the seeds or more never reached it):\n\n"
+            + markdown_table(pd.DataFrame(rows))
+            + "\n"
+        )
+        lines.append(_verdict(claim.fastest, reached) + "\n")
+    return section("Beside the paper", "\n".join(lines), 4)
+
+
+def _verdict(fastest: str, reached: dict[str, np.ndarray]) -> str:
+    """Whether ``fastest`` reaches the level first, in one plain sentence."""
+    if fastest not in reached:
+        return f"**Not answered**: no finished run of {_label(fastest)}."
+    own = median_reached(reached[fastest])
+    others = {t: v for t, v in reached.items() if t != fastest}
+    if not np.isfinite(own):
+        return (
+            f"**Disagrees**: {_label(fastest)} did not reach {SOONER_LEVEL:.0%} success in half "
+            f"of its {len(reached[fastest])} seeds or more."
+        )
+    ahead = [t for t, v in others.items() if median_reached(v) <= own]
+    if ahead:
+        names = ", ".join(f"{_label(t)} (median {median_reached(reached[t]):g})" for t in ahead)
+        return (
+            f"**Disagrees**: {_label(fastest)}'s median is iteration {own:g}, and {names} "
+            f"reached {SOONER_LEVEL:.0%} as soon or sooner."
+        )
+    weak = [t for t, v in others.items() if not sooner_test(reached[fastest], v) < 0.05]
+    if weak:
+        return (
+            f"**Agrees on the medians only**: {_label(fastest)} is first (median iteration "
+            f"{own:g}), but it is not significantly sooner (one-sided Mann–Whitney, p ≥ 0.05) "
+            f"than {', '.join(_label(t) for t in weak)}."
+        )
+    return (
+        f"**Agrees**: {_label(fastest)} is first (median iteration {own:g}) and significantly "
+        "sooner than every other method (one-sided Mann–Whitney, p < 0.05)."
+    )
+
+
 # A curriculum has "reached" the target once KL(ρ‖φ) falls below this (nats).
 REACHED_KL = 0.01
 
@@ -199,7 +418,7 @@ def curriculum_summary(exp: Experiment, name: str, runs: dict[str, list[Run]], o
     """Per method: when the curricula reached the target, and where they ended (seed medians)."""
     (case,) = exp.cases
     rows = []
-    for teacher in exp.teachers:
+    for teacher in exp.curriculum_teachers or exp.teachers:
         done = [r for r in runs[case] if r.teacher == teacher and r.finished]
         if not done:
             continue
@@ -266,7 +485,23 @@ def final_means(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Pat
 
 
 EXPERIMENTS = {
-    "fig2": Experiment("Figure 2, two-door", ("two_door",), ALL_METHODS, (curves, welch)),
+    "fig2": Experiment(
+        "Figure 2, two-door",
+        ("two_door",),
+        (*ALL_METHODS, "rm_sprl_published"),
+        (
+            curves,
+            curricula,
+            curriculum_summary,
+            milestones,
+            final_intervals,
+            welch,
+            sooner,
+            beside_the_paper,
+        ),
+        x="env_steps",
+        curriculum_teachers=(*SELF_PACED, "rm_sprl_published"),
+    ),
     "fig3": Experiment(
         "Figure 3, swimmer", ("swimmer",), ALL_METHODS, (curves, welch), ("eval_return",)
     ),

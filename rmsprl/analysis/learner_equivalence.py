@@ -236,18 +236,41 @@ def report(curves: pd.DataFrame, out: Path, title: str, intro: str) -> str:
     return page
 
 
-def read_app_runs(sweep_dirs: dict[str, Path]) -> pd.DataFrame:
-    """The metrics of the app's runs under each learner's sweep directory
-    (``<dir>/<case>/<teacher>/<budget>/seed<N>/…/metrics.csv``), as curves."""
+def read_app_runs(sweep_dirs: dict[str, Path], until_iteration: int | None = None) -> pd.DataFrame:
+    """The metrics of the app's runs under each learner's directory, as curves: every
+    ``metrics.csv`` below it whose path has a ``seed<N>`` folder (a sweep's
+    ``<case>/<teacher>/<budget>/seed<N>/…`` or a results folder's ``seed<N>/``).
+
+    With ``until_iteration`` the curves stop at that iteration, so that runs of different
+    lengths are compared at the same budget; a run that has not reached it is refused, since
+    its last value would pass for a final one."""
     from rmsprl.run_files import METRICS_FILE, read_rows
 
     rows = []
     for learner, root in sweep_dirs.items():
-        for path in sorted(Path(root).glob(f"*/*/*/seed*/**/{METRICS_FILE}")):
-            seed = int(next(p for p in path.parts if p.startswith("seed"))[4:])
-            for row in read_rows(path):
-                rows.append({"learner": learner, "seed": seed, **row})
+        paths = sorted(
+            p for p in Path(root).rglob(METRICS_FILE) if any(_seed_of(q) for q in p.parts)
+        )
+        if not paths:
+            raise ValueError(f"--runs {root}: no run (seed<N>/…/{METRICS_FILE}) below it")
+        for path in paths:
+            seed = next(s for s in map(_seed_of, reversed(path.parts)) if s)
+            run = read_rows(path)
+            if until_iteration is not None:
+                last = max((int(r["iteration"]) for r in run), default=0)
+                if last < until_iteration:
+                    raise ValueError(
+                        f"--until-iteration {until_iteration}: {path} has {last} iterations"
+                    )
+                run = [r for r in run if r["iteration"] <= until_iteration]
+            rows += [{"learner": learner, "seed": seed, **r} for r in run]
     return pd.DataFrame(rows)
+
+
+def _seed_of(folder: str) -> int | None:
+    """N for a folder named ``seed<N>``, else None."""
+    digits = folder[4:]
+    return int(digits) if folder.startswith("seed") and digits.isdigit() else None
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -273,6 +296,13 @@ def main(argv: list[str] | None = None) -> None:
         help="with --runs: the commands that made the runs, for the page (Markdown)",
     )
     parser.add_argument(
+        "--until-iteration",
+        type=int,
+        default=None,
+        metavar="N",
+        help="with --runs: compare the curves up to iteration N (every run must have reached it)",
+    )
+    parser.add_argument(
         "overrides",
         nargs="*",
         default=[],
@@ -280,19 +310,27 @@ def main(argv: list[str] | None = None) -> None:
     )
     args = parser.parse_intermixed_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    if args.until_iteration is not None and (args.runs is None or args.until_iteration < 1):
+        parser.error("--until-iteration: a positive iteration, and only with --runs")
     out = args.out or Path("results") / f"learner_{args.study}"
-    out.mkdir(parents=True, exist_ok=True)
     record = out / "study.yaml"  # what the curves were made with, and the wall times
     if args.runs is not None:
-        curves = read_app_runs(dict(zip(("sb3_sac", "batched_sac"), args.runs, strict=True)))
+        dirs = dict(zip(("sb3_sac", "batched_sac"), args.runs, strict=True))
+        try:
+            curves = read_app_runs(dirs, args.until_iteration)
+        except ValueError as err:
+            parser.error(str(err))
+        out.mkdir(parents=True, exist_ok=True)
         curves.to_csv(out / CURVES_FILE, index=False)
         made = {
             "study": args.title,
             "runs": [str(p) for p in args.runs],
             "made_with": args.made_with,
+            "until_iteration": args.until_iteration,
         }
         OmegaConf.save(made, record)
     elif not args.no_run:
+        out.mkdir(parents=True, exist_ok=True)
         study = OmegaConf.merge(
             OmegaConf.load(CONF_DIR / "learner_study" / f"{args.study}.yaml"),
             OmegaConf.from_dotlist(args.overrides),
@@ -321,9 +359,12 @@ def main(argv: list[str] | None = None) -> None:
         )
         title = str(made.study)
     else:
+        until = made.get("until_iteration")
         intro = (
             "The app's runs of one setting with `learner=sac` and `learner=batched_sac`, "
-            f"their metrics in `{CURVES_FILE}`. {made.made_with}\n\nRebuild this page: `python -m "
+            f"their metrics in `{CURVES_FILE}`"
+            + (f", up to iteration {until} (final values are iteration {until}'s)" if until else "")
+            + f". {made.made_with}\n\nRebuild this page: `python -m "
             f"rmsprl.analysis.learner_equivalence --no-run --out {out}`."
         )
         title = str(made.study)

@@ -1,16 +1,19 @@
 """Statistics over arrays: pure functions, no run directories, no pandas, no plotting.
 
 What the figures, tables and the sweep report compute from their numbers: a median and its
-interquartile range across seeds, Welch's t-test between methods, when a curve reaches or
-settles at a level, and the area under a curve.
+interquartile range across seeds, the interquartile mean with a bootstrap interval (rliable's
+convention for final performance), Welch's t-test between methods, when a curve reaches or
+settles at a level and whether one method gets there sooner than another, and the area under a
+curve.
 """
 
 from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -35,6 +38,13 @@ def first_at_or_below(x: ArrayLike, values: ArrayLike, threshold: float) -> floa
     """The first ``x`` where ``values`` is at or below ``threshold`` (a NaN value never is);
     NaN if there is none."""
     hits = np.flatnonzero(np.asarray(values, dtype=float) <= threshold)
+    return float(np.asarray(x)[hits[0]]) if len(hits) else math.nan
+
+
+def first_at_or_above(x: ArrayLike, values: ArrayLike, threshold: float) -> float:
+    """The first ``x`` where ``values`` is at or above ``threshold`` (a NaN value never is);
+    NaN if there is none."""
+    hits = np.flatnonzero(np.asarray(values, dtype=float) >= threshold)
     return float(np.asarray(x)[hits[0]]) if len(hits) else math.nan
 
 
@@ -110,3 +120,60 @@ def welch_tests(finals: Mapping[str, Sequence[float]], reference: str) -> list[W
             t, p, note = welch_test(ref, v)
         results.append(WelchResult(teacher, len(v), float(v.mean()), std, t, p, note))
     return results
+
+
+def interquartile_mean(values: ArrayLike, axis: int | None = None) -> float | np.ndarray:
+    """The mean of the middle half of ``values``: a quarter cut from each end, as rliable's IQM
+    (``scipy.stats.trim_mean(values, 0.25)``). Less swayed by one failed seed than the mean,
+    less coarse than the median over few seeds. With ``axis``, one per slice along it."""
+    iqm = scipy_stats.trim_mean(np.asarray(values, dtype=float), 0.25, axis=axis)
+    return float(iqm) if axis is None else iqm
+
+
+def bootstrap_interval(
+    values: ArrayLike,
+    statistic: Callable[..., Any] = interquartile_mean,
+    reps: int = 2000,
+    level: float = 0.95,
+    seed: int = 0,
+) -> tuple[float, float]:
+    """The percentile bootstrap interval of ``statistic`` over ``values`` (seeds resampled with
+    replacement ``reps`` times, a generator seeded with ``seed``): (low, high). ``statistic``
+    takes an array and ``axis=1``, as ``np.mean`` does, so that all resamples go in one call.
+
+    With one task this is rliable's stratified bootstrap. NaN, NaN for fewer than 2 values."""
+    v = np.asarray(values, dtype=float)
+    if len(v) < 2:
+        return math.nan, math.nan
+    rng = np.random.default_rng(seed)
+    draws = v[rng.integers(0, len(v), size=(reps, len(v)))]
+    low, high = np.quantile(statistic(draws, axis=1), [(1 - level) / 2, (1 + level) / 2])
+    return float(low), float(high)
+
+
+def median_reached(times: ArrayLike) -> float:
+    """The median time to reach a level over seeds, NaN (never reached) counted as later than
+    every finite time: +inf when half or more never reached it."""
+    t = np.asarray(times, dtype=float)
+    return float(np.median(np.where(np.isnan(t), math.inf, t))) if t.size else math.nan
+
+
+def sooner_test(reference: ArrayLike, values: ArrayLike) -> float:
+    """One-sided Mann–Whitney U test that the reference's times to reach a level are earlier
+    than ``values``'s: the p-value. A seed that never reached it (NaN) ranks after every seed
+    that did, and ties with the others that did not; NaN when a side has no seed, or no seed on
+    either side reached it.
+
+    The p-value is a permutation test's, exact over every split of the pooled seeds when there
+    are at most ``EXACT_SPLITS`` of them (else 9999 seeded resamples): never-reached seeds tie,
+    and the normal approximation scipy uses with ties is too small for a handful of seeds."""
+    ref, v = (np.asarray(a, dtype=float) for a in (reference, values))
+    if not len(ref) or not len(v) or np.isnan(np.concatenate([ref, v])).all():
+        return math.nan
+    ref, v = (np.where(np.isnan(a), math.inf, a) for a in (ref, v))
+    exact = math.comb(len(ref) + len(v), len(ref)) <= EXACT_SPLITS
+    method = scipy_stats.PermutationMethod(n_resamples=math.inf if exact else 9999, rng=0)
+    return float(scipy_stats.mannwhitneyu(ref, v, alternative="less", method=method).pvalue)
+
+
+EXACT_SPLITS = 20_000  # 5 seeds against 10 is 3003 splits, 10 against 10 is 184 756
