@@ -62,7 +62,12 @@ SWEEPER_ARGS_tpe = hydra.sweeper.n_trials=$(TRIALS)
 # at BUDGET, launched with LAUNCHER; finished runs are reused), written to results/<BUDGET>/
 # with the report page results/<BUDGET>/README.md:
 #   make fig2 BUDGET=quick LAUNCHER=joblib      make compare_published BUDGET=long
+# RUN_ROOT and REPORT_DIR move the run root and the output folder: from a root of kept runs
+# (python -m rmsprl.keep), make report RUN_ROOT=docs/results/<x>/runs REPORT_DIR=docs/results/<x>
+# rebuilds a committed report without running anything.
 EXPERIMENTS := fig2 fig3 fig4 fig5 table4 table5 compare_published
+RUN_ROOT ?= outputs
+REPORT_DIR ?= results/$(BUDGET)
 
 # check-mapping: the case whose map F is checked (and derived).
 CASE ?= two_door
@@ -148,14 +153,14 @@ table1 table2 table3: install
 
 $(EXPERIMENTS): install
 	$(BIN)/python -m rmsprl.analysis.figures $@ --budget $(BUDGET) --seeds $(SEEDS) \
-		$(if $(CONFIRM),--confirm) -- \
+		--runs $(RUN_ROOT) --out $(REPORT_DIR) $(if $(CONFIRM),--confirm) -- \
 		hydra/launcher=$(HYDRA_LAUNCHER) $(LAUNCHER_ARGS_$(LAUNCHER)) $(ARGS)
 
 figures: $(EXPERIMENTS)
 
 report: install
 	$(BIN)/python -m rmsprl.analysis.figures $(EXPERIMENTS) --no-launch --budget $(BUDGET) \
-		--seeds $(SEEDS) -- $(ARGS)
+		--seeds $(SEEDS) --runs $(RUN_ROOT) --out $(REPORT_DIR) -- $(ARGS)
 
 # Every script of bench/ (with the sbx extra, for learner_speedup_*); all figures at the end.
 bench:

@@ -1,0 +1,232 @@
+"""Keep runs in the repository, and bring them back: results that outlive the machine.
+
+    python -m rmsprl.keep RUN_ROOT KEPT_ROOT [--checkpoint] [--only GLOB]   # keep runs
+    python -m rmsprl.keep --restore KEPT_ROOT RUN_ROOT [--only GLOB]        # put them back
+
+A kept run is its finished run directory without ``checkpoints/`` and the lock, at the same
+path under ``KEPT_ROOT`` as under ``RUN_ROOT``: ``metrics.csv``, ``policy.zip``,
+``teacher.json``, ``finished.json``, the config, the provenance and the TensorBoard events
+(about 0.3 MB for a two-door run). It is still a finished run: the reports read a kept root
+as they read ``outputs/`` (``python -m rmsprl.analysis.figures … --runs KEPT_ROOT
+--no-launch``), and ``rmsprl-play`` replays it.
+
+``--checkpoint`` also keeps the run's final checkpoint (a finished run keeps exactly one),
+compressed into ``checkpoint.tar.xz``: a two-door run's 15 MB checkpoint, mostly its replay
+buffer, packs into about 1 MB. Restored, such a run grows exactly as if it had never left
+the machine (``runner.iterations`` may grow): this is how a study longer than a session goes
+on in the next one.
+
+Finished runs are kept; with ``--checkpoint`` so are unfinished ones that have a checkpoint,
+with their newest: restored, such a run resumes where it stopped, and until then it is what it
+was, visibly unfinished (no marker), so no report counts it. A run that failed, was pruned or
+is being run (its lock held) is listed and left alone. Nothing is overwritten: a kept run, or a
+restored one, whose place already holds a run is refused, and every copy is checked (the
+marker's sha256s, the checkpoint's manifest) before it takes its place.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fcntl
+import fnmatch
+import logging
+import shutil
+import sys
+import tarfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from rmsprl import atomic
+from rmsprl.checkpoint import MANIFEST_FILE, CheckpointError, read_manifest
+from rmsprl.run_files import (
+    CHECKPOINTS_DIR,
+    FINISHED,
+    INCOMPLETE,
+    METRICS_FILE,
+    RUN_FILES,
+    checkpoint_directories,
+    read_metrics,
+    run_status,
+)
+
+log = logging.getLogger(__name__)
+
+CHECKPOINT_ARCHIVE = "checkpoint.tar.xz"  # the final checkpoint of a run kept with --checkpoint
+LOCK_FILE = ".lock"  # rmsprl.__main__'s: held by the process running the run
+LEFT_BEHIND = (CHECKPOINTS_DIR, LOCK_FILE)
+
+
+class KeepError(ValueError):
+    """A run that cannot be kept or restored, with why."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What happened to one run directory."""
+
+    path: Path  # relative to the root it was found under
+    done: bool
+    why: str = ""
+
+
+def run_directories(root: Path, only: str = "*") -> list[Path]:
+    """Every directory below ``root`` that holds a run (its ``metrics.csv``) and whose path
+    relative to ``root`` matches the glob ``only`` (``*`` matches ``/`` too), sorted."""
+    return sorted(
+        p.parent
+        for p in Path(root).rglob(METRICS_FILE)
+        if CHECKPOINTS_DIR not in p.relative_to(root).parts
+        and fnmatch.fnmatchcase(str(p.parent.relative_to(root)), only)
+    )
+
+
+def _being_run(run_dir: Path) -> bool:
+    lock = run_dir / LOCK_FILE
+    if not lock.exists():
+        return False
+    with lock.open("a") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        fcntl.flock(f, fcntl.LOCK_UN)
+    return False
+
+
+def _holds_a_run(path: Path) -> bool:
+    return any((path / name).exists() for name in (*RUN_FILES, CHECKPOINT_ARCHIVE))
+
+
+def _status(run_dir: Path) -> tuple[str, str]:
+    status, detail = run_status(run_dir, read_metrics(run_dir / METRICS_FILE))
+    return status, f"{status}{f' ({detail})' if detail else ''}"
+
+
+def _check_status(run_dir: Path, what: str, allowed: tuple[str, ...]) -> str:
+    status, described = _status(run_dir)
+    if status not in allowed:
+        raise KeepError(f"{what} is {described}")
+    return status
+
+
+def keep_run(run_dir: Path, kept_dir: Path, checkpoint: bool = False) -> None:
+    """Copy the run in ``run_dir`` to ``kept_dir`` (see the module's docstring)."""
+    if _being_run(run_dir):
+        raise KeepError("it is being run (its lock is held)")
+    status = _check_status(run_dir, "it", (FINISHED, INCOMPLETE) if checkpoint else (FINISHED,))
+    final = checkpoint_directories(run_dir)
+    if checkpoint and not final:
+        raise KeepError(f"it is {_status(run_dir)[1]} and has no checkpoint to keep")
+    if _holds_a_run(kept_dir):
+        raise KeepError(f"{kept_dir} already holds a run")
+    kept_dir.parent.mkdir(parents=True, exist_ok=True)
+    with atomic.replacing(kept_dir) as tmp:
+        shutil.copytree(run_dir, tmp, ignore=shutil.ignore_patterns(*LEFT_BEHIND))
+        if checkpoint:
+            with tarfile.open(tmp / CHECKPOINT_ARCHIVE, "w:xz") as archive:
+                archive.add(final[-1], arcname=f"{CHECKPOINTS_DIR}/{final[-1].name}")
+            atomic.fsync_path(tmp / CHECKPOINT_ARCHIVE)
+        _check_status(tmp, "the copy", (status,))
+
+
+def restore_run(kept_dir: Path, run_dir: Path) -> None:
+    """Put the kept run in ``kept_dir`` back at ``run_dir``, its checkpoint unpacked."""
+    archive = kept_dir / CHECKPOINT_ARCHIVE
+    allowed = (FINISHED, INCOMPLETE) if archive.exists() else (FINISHED,)
+    status = _check_status(kept_dir, "the kept run", allowed)
+    if _holds_a_run(run_dir):
+        raise KeepError(f"{run_dir} already holds a run")
+    run_dir.parent.mkdir(parents=True, exist_ok=True)
+    with atomic.replacing(run_dir) as tmp:
+        shutil.copytree(kept_dir, tmp, ignore=shutil.ignore_patterns(CHECKPOINT_ARCHIVE))
+        if archive.exists():
+            with tarfile.open(archive, "r:xz") as packed:
+                packed.extractall(tmp, filter="data")
+            _check_checkpoint(tmp)
+        _check_status(tmp, "the restored run", (status,))
+
+
+def _check_checkpoint(run_dir: Path) -> None:
+    (path,) = checkpoint_directories(run_dir) or [None]
+    if path is None:
+        raise KeepError(f"{CHECKPOINT_ARCHIVE} holds no complete checkpoint")
+    try:
+        manifest = read_manifest(path)
+    except CheckpointError as err:
+        raise KeepError(f"{CHECKPOINT_ARCHIVE}: {err}") from None
+    for name, record in manifest["files"].items():
+        problem = atomic.mismatch(path / name, record)
+        if problem is not None:
+            raise KeepError(f"{CHECKPOINT_ARCHIVE}: {name}: {problem} ({MANIFEST_FILE})")
+
+
+def keep_all(
+    root: Path, kept_root: Path, checkpoint: bool = False, only: str = "*"
+) -> list[Outcome]:
+    """:func:`keep_run` for every run below ``root`` (matching ``only``); a run that cannot be
+    kept is reported."""
+    outcomes = []
+    for run_dir in run_directories(root, only):
+        rel = run_dir.relative_to(root)
+        try:
+            keep_run(run_dir, kept_root / rel, checkpoint)
+            outcomes.append(Outcome(rel, True))
+        except KeepError as err:
+            outcomes.append(Outcome(rel, False, str(err)))
+    return outcomes
+
+
+def restore_all(kept_root: Path, root: Path, only: str = "*") -> list[Outcome]:
+    """:func:`restore_run` for every kept run below ``kept_root`` (matching ``only``)."""
+    outcomes = []
+    for kept_dir in run_directories(kept_root, only):
+        rel = kept_dir.relative_to(kept_root)
+        try:
+            restore_run(kept_dir, root / rel)
+            outcomes.append(Outcome(rel, True))
+        except KeepError as err:
+            outcomes.append(Outcome(rel, False, str(err)))
+    return outcomes
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m rmsprl.keep", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument("source", type=Path, help="RUN_ROOT (with --restore: KEPT_ROOT)")
+    parser.add_argument("dest", type=Path, help="KEPT_ROOT (with --restore: RUN_ROOT)")
+    parser.add_argument(
+        "--checkpoint",
+        action="store_true",
+        help="also keep each run's final checkpoint, compressed, so that it can grow later",
+    )
+    parser.add_argument("--restore", action="store_true", help="put kept runs back")
+    parser.add_argument(
+        "--only",
+        default="*",
+        metavar="GLOB",
+        help="only the runs whose path below the source matches, e.g. '*learner=sac'",
+    )
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    if not args.source.is_dir():
+        parser.error(f"{args.source}: not a directory")
+    if args.restore and args.checkpoint:
+        parser.error("--checkpoint: only when keeping (a kept checkpoint is always restored)")
+    if args.restore:
+        outcomes = restore_all(args.source, args.dest, args.only)
+    else:
+        outcomes = keep_all(args.source, args.dest, args.checkpoint, args.only)
+    if not outcomes:
+        parser.error(f"{args.source}: no run below it matches --only {args.only}")
+    verb = "restored" if args.restore else "kept"
+    for o in outcomes:
+        log.info("%s %s%s", verb if o.done else "left", o.path, "" if o.done else f": {o.why}")
+    done = sum(o.done for o in outcomes)
+    log.info("%d of %d runs %s in %s", done, len(outcomes), verb, args.dest)
+    return 0 if done else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

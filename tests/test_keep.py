@@ -1,0 +1,112 @@
+"""Kept runs (rmsprl/keep.py): finished runs copied out of the machine, and back, grow exactly."""
+
+import fcntl
+import logging
+import tarfile
+
+import pytest
+from conftest import interrupt_after, metrics_rows, resumable
+
+from rmsprl import keep
+from rmsprl.analysis.runs import find_runs
+from rmsprl.build import build_runner
+from rmsprl.run_files import FINISHED, run_directory
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """A root with a finished 4-iteration run and an interrupted one, as the app lays them out
+    (shared by the tests, which only read it)."""
+    from conftest import compose_overrides as compose_config
+
+    root = tmp_path_factory.mktemp("runs") / "outputs"
+    finished = run_directory(root, "two_door", "rm_sprl", "quick", 1)
+    build_runner(compose_config(*resumable(4)), finished).run()
+    stopped = run_directory(root, "two_door", "rm_sprl", "quick", 2)
+    with pytest.raises(KeyboardInterrupt):
+        build_runner(compose_config(*resumable(4), "seed=2"), stopped).run(
+            writers=interrupt_after(2)
+        )
+    return root, finished, stopped
+
+
+def files_of(directory):
+    return {p.relative_to(directory): p.read_bytes() for p in directory.rglob("*") if p.is_file()}
+
+
+def test_a_kept_run_is_a_finished_run_and_restored_it_grows_exactly(compose_config, tmp_path, runs):
+    root, finished, stopped = runs
+    kept = tmp_path / "kept"
+    outcomes = {o.path: o for o in keep.keep_all(root, kept, checkpoint=True)}
+    rel, rel_stopped = finished.relative_to(root), stopped.relative_to(root)
+    assert outcomes[rel].done and outcomes[rel_stopped].done
+    kept_run = kept / rel
+    assert not (kept_run / "checkpoints").exists() and not (kept_run / ".lock").exists()
+    with tarfile.open(kept_run / keep.CHECKPOINT_ARCHIVE) as archive:
+        assert {n.split("/")[1] for n in archive.getnames() if "/" in n} == {"iteration_000004"}
+    # The reports read the kept root as they read outputs/; the stopped run is still unfinished.
+    found = find_runs(kept, "two_door", ["rm_sprl"], "quick", [1, 2])
+    assert [(r.status, len(r.metrics)) for r in found] == [(FINISHED, 4), ("incomplete", 2)]
+
+    restored = tmp_path / "restored"
+    assert [o.done for o in keep.restore_all(kept, restored)] == [True, True]
+    back = restored / rel
+    # every file of the run, its final checkpoint included, byte for byte; not its lock
+    assert files_of(back) == {p: b for p, b in files_of(finished).items() if p.name != ".lock"}
+    # Grown to 6 iterations, it has the rows of a run of 6 made in one go; the stopped run
+    # resumes to the rows of an uninterrupted one.
+    build_runner(compose_config(*resumable(6)), back).run()
+    reference = tmp_path / "reference"
+    build_runner(compose_config(*resumable(6)), reference).run()
+    assert metrics_rows(back) == metrics_rows(reference)
+    build_runner(compose_config(*resumable(4), "seed=2"), restored / rel_stopped).run()
+    build_runner(compose_config(*resumable(4), "seed=2"), tmp_path / "reference2").run()
+    assert metrics_rows(restored / rel_stopped) == metrics_rows(tmp_path / "reference2")
+
+
+def test_nothing_is_overwritten_and_a_damaged_copy_is_refused(tmp_path, runs):
+    root, finished, _ = runs
+    kept = tmp_path / "kept"
+    outcomes = {o.path: o for o in keep.keep_all(root, kept)}
+    kept_run = kept / finished.relative_to(root)
+    assert not (kept_run / keep.CHECKPOINT_ARCHIVE).exists()  # only with checkpoint=True
+    (left,) = [o for o in outcomes.values() if not o.done]  # unfinished: only with a checkpoint
+    assert left.path.name == "seed2" and left.why.startswith("it is incomplete (2 of 4")
+    before = files_of(kept)
+    again = {o.path: o for o in keep.keep_all(root, kept)}
+    assert "already holds a run" in again[finished.relative_to(root)].why
+    assert files_of(kept) == before
+
+    # restoring onto the run itself would overwrite it
+    with pytest.raises(keep.KeepError, match="already holds a run"):
+        keep.restore_run(kept_run, finished)
+    metrics = kept_run / "metrics.csv"
+    metrics.write_text(metrics.read_text().replace("\n2,", "\n2,1", 1))
+    with pytest.raises(keep.KeepError, match=r"the kept run is failed \(damaged: metrics.csv"):
+        keep.restore_run(kept_run, tmp_path / "elsewhere")
+    assert not (tmp_path / "elsewhere").exists()
+
+
+def test_a_run_being_run_is_left_alone(tmp_path, runs):
+    root, finished, _ = runs
+    with (finished / keep.LOCK_FILE).open("a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        with pytest.raises(keep.KeepError, match="being run"):
+            keep.keep_run(finished, tmp_path / "kept" / "run")
+    assert not (tmp_path / "kept").exists()
+
+
+def test_the_command_line(tmp_path, runs, caplog):
+    root, finished, _ = runs
+    kept, back = tmp_path / "kept", tmp_path / "back"
+    caplog.set_level(logging.INFO)
+    assert keep.main([str(root), str(kept), "--checkpoint"]) == 0
+    assert "2 of 2 runs kept" in caplog.text
+    assert keep.main(["--restore", str(kept), str(back)]) == 0
+    assert (back / finished.relative_to(root) / "checkpoints").is_dir()
+    with pytest.raises(SystemExit):
+        keep.main([str(tmp_path / "nowhere"), str(kept)])
+    with pytest.raises(SystemExit):  # no run matches
+        keep.main([str(root), str(tmp_path / "other"), "--only", "*seed9*"])
+    assert keep.main([str(root), str(tmp_path / "one"), "--only", "*seed1"]) == 0
+    assert [p.parent.name for p in (tmp_path / "one").rglob("metrics.csv")] == ["seed1"]
