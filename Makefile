@@ -134,7 +134,7 @@ sweeps:
 
 $(SWEEP_TARGETS): sweep-%: install
 	$(if $(filter paper,$(BUDGET)),$(BIN)/python -m rmsprl.analysis.cost sweep $* --seeds $(SEEDS) \
-		$(if $(CONFIRM),--confirm))
+		$(if $(CONFIRM),--confirm) $(filter learner=%,$(LAUNCHER_ARGS_$(LAUNCHER)) $(ARGS)))
 	$(BIN)/python -m rmsprl -m --config-name $* budget=$(BUDGET) \
 		hydra/launcher=$(HYDRA_LAUNCHER) hydra/sweeper=$(SWEEPER) 'seed=range(1,$(shell expr $(SEEDS) + 1))' \
 		$(LAUNCHER_ARGS_$(LAUNCHER)) $(SWEEPER_ARGS_$(SWEEPER)) $(ARGS)

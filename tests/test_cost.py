@@ -1,6 +1,7 @@
 """Paper-budget targets say what they would start and start nothing until confirmed (issue 19)."""
 
 import pandas as pd
+import pytest
 
 from rmsprl.analysis import cost, figures
 from rmsprl.analysis.runs import Run
@@ -32,3 +33,21 @@ def test_an_unconfirmed_paper_figure_starts_nothing(tmp_path, caplog):
     assert code == cost.NOT_CONFIRMED
     assert list(runs.iterdir()) == [] and not (tmp_path / "results").exists()
     assert "runs at the paper budget" in caplog.text and "CONFIRM=1" in caplog.text
+
+
+def test_the_estimate_is_at_the_chosen_learners_rate(tmp_path, caplog):
+    sb3 = cost.sweep_cost("two_door_rm_sprl", seeds=3)
+    group = cost.sweep_cost("two_door_rm_sprl", 3, cost.learner_of(["learner=batched_sac"]))
+    assert group.env_steps == sb3.env_steps
+    rates = cost.STEPS_PER_S
+    ratio = rates["sac"]["two_door"] / rates["batched_sac"]["two_door"]
+    assert group.core_hours == pytest.approx(sb3.core_hours * ratio)
+    assert "with seed groups" in cost.describe("x", group)
+    mine = cost.sweep_cost("two_door_rm_sprl", 3, "mine")
+    assert mine.core_hours == sb3.core_hours
+    assert "learner=mine at SB3 SAC's rate" in cost.describe("x", mine)
+    runs = tmp_path / "outputs"
+    runs.mkdir()
+    out = str(tmp_path / "results")
+    figures.main(["fig2", "--runs", str(runs), "--out", out, "--", "learner=batched_sac"])
+    assert "core-hours with seed groups" in caplog.text
