@@ -29,6 +29,13 @@ def test_summary_finds_a_shift_and_not_its_absence():
     assert (p_same > 0.05).all() and (p_shifted < 1e-3).all()
     final = shifted[shifted.measure.str.startswith("final")]
     assert final["mean"].iloc[1] - final["mean"].iloc[0] == pytest.approx(1.0, abs=0.1)
+    group = final[final.learner.str.startswith("seed-batched")].iloc[0]
+    assert group["group − SB3"] == pytest.approx(1.0, abs=0.1)
+    low, high = (float(x) for x in group["95 % CI"].strip("[]").split(","))
+    assert low < 1.0 < high and high - low < 0.3
+    same_final = same[same.measure.str.startswith("final")]
+    low, high = (float(x) for x in same_final["95 % CI"].iloc[1].strip("[]").split(","))
+    assert low < 0 < high
     area = shifted[shifted.measure == "area / span"]
     # area / span of step/4000 over [1000, 4000] is 0.625, plus the offset and the noise
     assert area["mean"].iloc[0] == pytest.approx(0.625, abs=0.05)

@@ -30,7 +30,7 @@ from scipy import stats as scipy_stats
 from rmsprl import CONF_DIR
 from rmsprl.analysis.markdown import markdown_table
 from rmsprl.analysis.plots import LineStyle, plot_band
-from rmsprl.analysis.stats import normalized_area, welch_test
+from rmsprl.analysis.stats import normalized_area, welch_interval, welch_test
 
 log = logging.getLogger(__name__)
 
@@ -153,7 +153,8 @@ METRICS = {
 
 def summarise(curves: pd.DataFrame, metric: str) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Per learner and seed the final value of ``metric`` and the normalised area under its
-    curve; per learner their mean, std, min/median/max; Welch's test of the two learners."""
+    curve; per learner their mean, std, min/median/max; Welch's test of the two learners, and
+    the difference of their means (group − SB3) with its 95 % Welch interval."""
     per_seed = []
     for (learner, seed), run in curves.dropna(subset=[metric]).groupby(["learner", "seed"]):
         run = run.sort_values("env_steps")
@@ -170,6 +171,7 @@ def summarise(curves: pd.DataFrame, metric: str) -> tuple[pd.DataFrame, pd.DataF
     for measure in ("final", "area"):
         groups = {name: seeds[seeds.learner == name][measure].to_numpy() for name in LEARNERS}
         t, p, note = welch_test(groups["sb3_sac"], groups["batched_sac"])
+        diff, low, high = welch_interval(groups["sb3_sac"], groups["batched_sac"])
         for name, values in groups.items():
             rows.append(
                 {
@@ -183,6 +185,10 @@ def summarise(curves: pd.DataFrame, metric: str) -> tuple[pd.DataFrame, pd.DataF
                     "max": values.max(),
                     "Welch t": t if name == "batched_sac" else np.nan,
                     "p": p if name == "batched_sac" else np.nan,
+                    "group − SB3": diff if name == "batched_sac" else np.nan,
+                    "95 % CI": f"[{low:.3g}, {high:.3g}]"
+                    if name == "batched_sac" and np.isfinite(low)
+                    else "",
                     "note": note if name == "batched_sac" else "",
                 }
             )

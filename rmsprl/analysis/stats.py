@@ -91,6 +91,23 @@ def welch_test(reference: ArrayLike, values: ArrayLike) -> tuple[float, float, s
     return float(test.statistic), float(test.pvalue), ""
 
 
+def welch_interval(
+    reference: ArrayLike, values: ArrayLike, level: float = 0.95
+) -> tuple[float, float, float]:
+    """The difference of means ``values − reference`` and its Welch confidence interval:
+    (difference, low, high); NaN bounds where :func:`welch_test` is undefined. A test that
+    finds no difference says little with few seeds; the interval says how large a difference
+    the seeds leave possible."""
+    ref, v = np.asarray(reference, dtype=float), np.asarray(values, dtype=float)
+    diff = float(v.mean() - ref.mean()) if len(v) and len(ref) else math.nan
+    if len(v) < 2 or len(ref) < 2 or (np.ptp(v) == 0 and np.ptp(ref) == 0):
+        return diff, math.nan, math.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        ci = scipy_stats.ttest_ind(v, ref, equal_var=False).confidence_interval(level)
+    return diff, float(ci.low), float(ci.high)
+
+
 @dataclass(frozen=True)
 class WelchResult:
     """Welch's t-test of one method's final values against the reference method's."""
