@@ -52,6 +52,21 @@ def test_a_seed_learns_the_same_alone_and_in_a_group(tmp_path):
     assert np.isfinite(rows["eval_success"][[1, 3]]).all()  # evaluated every 2 and at the end
 
 
+@pytest.mark.parametrize(
+    "teacher",
+    ["default", "default_star", "goal_gan", "alp_gmm", "spdl", "intermediate_sprl",
+     "rm_sprl_published"],
+)  # fmt: skip
+def test_every_teacher_of_figure_2_runs_in_a_group(tmp_path, teacher):
+    """Figure 2's runs as seed groups: each teacher's seed 2 gives the same rows alone and in a
+    group (rm_sprl is the test above), with its evaluations."""
+    alone = run_group([2], tmp_path / "alone", f"teacher={teacher}")
+    among = run_group([1, 2], tmp_path / "among", f"teacher={teacher}")
+    assert metrics_rows(alone[0]) == metrics_rows(among[1])
+    rows = read_metrics(among[1] / METRICS_FILE)
+    assert len(rows) == 4 and np.isfinite(rows["eval_success"][[1, 3]]).all()
+
+
 def test_the_run_directory_is_a_single_runs(tmp_path):
     """Same files, same metrics columns, a policy.zip that SB3 loads, and the group's runner
     recorded in run_config.yaml; only the final checkpoint left once finished."""
