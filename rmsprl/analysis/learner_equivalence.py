@@ -150,6 +150,7 @@ METRICS = {
     "train_success": "training success (curriculum contexts)",
     "kl_to_target": "KL from the curriculum to the target",  # how far the teacher has gone
 }
+BOUNDS = {"eval_success": (0.0, 1.0), "train_success": (0.0, 1.0), "kl_to_target": (0.0, None)}
 
 
 def summarise(curves: pd.DataFrame, metric: str) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -203,9 +204,8 @@ def plot_metric(curves: pd.DataFrame, metric: str, ax: Any) -> Any:
         table = curves[curves.learner == name].dropna(subset=[metric]).groupby("env_steps")
         mean, std, n = table[metric].mean(), table[metric].std(ddof=1), table[metric].count()
         half = scipy_stats.t.ppf(0.975, np.maximum(n - 1, 1)) * std / np.sqrt(n)
-        low, high = mean - half, mean + half
-        if metric.endswith("success"):  # a rate's interval stays in [0, 1]
-            low, high = low.clip(0.0, 1.0), high.clip(0.0, 1.0)
+        lower, upper = BOUNDS.get(metric, (None, None))  # an interval stays where values can be
+        low, high = (mean - half).clip(lower, upper), (mean + half).clip(lower, upper)
         style = LineStyle(label=f"{label}, n={int(n.max())}", color=colors[name], linestyle="-")
         plot_band(mean.index, mean, low, high, style, ax=ax)
     ax.set_xlabel("env steps per seed")
