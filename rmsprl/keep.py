@@ -1,6 +1,6 @@
 """Keep runs in the repository, and bring them back: results that outlive the machine.
 
-    python -m rmsprl.keep RUN_ROOT KEPT_ROOT [--checkpoint] [--only GLOB]   # keep runs
+    python -m rmsprl.keep RUN_ROOT KEPT_ROOT [--checkpoint] [--update] [--only GLOB]
     python -m rmsprl.keep --restore KEPT_ROOT RUN_ROOT [--only GLOB]        # put them back
 
 A kept run is its finished run directory without ``checkpoints/`` and the lock, at the same
@@ -20,8 +20,10 @@ Finished runs are kept; with ``--checkpoint`` so are unfinished ones that have a
 with their newest: restored, such a run resumes where it stopped, and until then it is what it
 was, visibly unfinished (no marker), so no report counts it. A run that failed, was pruned or
 is being run (its lock held) is listed and left alone. Nothing is overwritten: a kept run, or a
-restored one, whose place already holds a run is refused, and every copy is checked (the
-marker's sha256s, the checkpoint's manifest) before it takes its place.
+restored one, whose place already holds a run is refused — except, with ``--update``, a kept
+copy of the same run that has gone on since (its rows are the first rows of the run's) — and
+every copy is checked (the marker's sha256s, the checkpoint's manifest) before it takes its
+place.
 """
 
 from __future__ import annotations
@@ -45,8 +47,10 @@ from rmsprl.run_files import (
     INCOMPLETE,
     METRICS_FILE,
     RUN_FILES,
+    TIMING_COLUMNS,
     checkpoint_directories,
     read_metrics,
+    read_rows,
     run_status,
 )
 
@@ -110,8 +114,10 @@ def _check_status(run_dir: Path, what: str, allowed: tuple[str, ...]) -> str:
     return status
 
 
-def keep_run(run_dir: Path, kept_dir: Path, checkpoint: bool = False) -> None:
-    """Copy the run in ``run_dir`` to ``kept_dir`` (see the module's docstring)."""
+def keep_run(run_dir: Path, kept_dir: Path, checkpoint: bool = False, update: bool = False) -> None:
+    """Copy the run in ``run_dir`` to ``kept_dir`` (see the module's docstring). With
+    ``update`` a kept copy of the same run that has gone on since (its rows the first rows of
+    the run's) is replaced; any other run in ``kept_dir`` is refused."""
     if _being_run(run_dir):
         raise KeepError("it is being run (its lock is held)")
     status = _check_status(run_dir, "it", (FINISHED, INCOMPLETE) if checkpoint else (FINISHED,))
@@ -119,7 +125,9 @@ def keep_run(run_dir: Path, kept_dir: Path, checkpoint: bool = False) -> None:
     if checkpoint and not final:
         raise KeepError(f"it is {_status(run_dir)[1]} and has no checkpoint to keep")
     if _holds_a_run(kept_dir):
-        raise KeepError(f"{kept_dir} already holds a run")
+        if not update:
+            raise KeepError(f"{kept_dir} already holds a run (--update replaces an older copy)")
+        _check_continues(kept_dir, run_dir)
     kept_dir.parent.mkdir(parents=True, exist_ok=True)
     with atomic.replacing(kept_dir) as tmp:
         shutil.copytree(run_dir, tmp, ignore=shutil.ignore_patterns(*LEFT_BEHIND))
@@ -128,6 +136,24 @@ def keep_run(run_dir: Path, kept_dir: Path, checkpoint: bool = False) -> None:
                 archive.add(final[-1], arcname=f"{CHECKPOINTS_DIR}/{final[-1].name}")
             atomic.fsync_path(tmp / CHECKPOINT_ARCHIVE)
         _check_status(tmp, "the copy", (status,))
+
+
+def _check_continues(kept_dir: Path, run_dir: Path) -> None:
+    """Refuse unless the kept run's rows are the first rows of ``run_dir``'s: the same run,
+    gone on since it was kept. Wall-clock columns are left out: a run resumed from a
+    checkpoint older than its last row writes that row again, at another time."""
+    kept, now = (
+        [
+            {k: v for k, v in row.items() if k not in TIMING_COLUMNS}
+            for row in read_rows(d / METRICS_FILE)
+        ]
+        for d in (kept_dir, run_dir)
+    )
+    if not kept or now[: len(kept)] != kept:
+        raise KeepError(
+            f"{kept_dir} holds another run (its {len(kept)} rows are not the first rows of "
+            f"this one's {len(now)}); not replaced"
+        )
 
 
 def restore_run(kept_dir: Path, run_dir: Path) -> None:
@@ -162,7 +188,7 @@ def _check_checkpoint(run_dir: Path) -> None:
 
 
 def keep_all(
-    root: Path, kept_root: Path, checkpoint: bool = False, only: str = "*"
+    root: Path, kept_root: Path, checkpoint: bool = False, only: str = "*", update: bool = False
 ) -> list[Outcome]:
     """:func:`keep_run` for every run below ``root`` (matching ``only``); a run that cannot be
     kept is reported."""
@@ -170,7 +196,7 @@ def keep_all(
     for run_dir in run_directories(root, only):
         rel = run_dir.relative_to(root)
         try:
-            keep_run(run_dir, kept_root / rel, checkpoint)
+            keep_run(run_dir, kept_root / rel, checkpoint, update)
             outcomes.append(Outcome(rel, True))
         except KeepError as err:
             outcomes.append(Outcome(rel, False, str(err)))
@@ -201,6 +227,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         action="store_true",
         help="also keep each run's final checkpoint, compressed, so that it can grow later",
     )
+    parser.add_argument(
+        "--update",
+        action="store_true",
+        help="replace kept copies of the same runs that have gone on since they were kept",
+    )
     parser.add_argument("--restore", action="store_true", help="put kept runs back")
     parser.add_argument(
         "--only",
@@ -212,12 +243,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     if not args.source.is_dir():
         parser.error(f"{args.source}: not a directory")
-    if args.restore and args.checkpoint:
-        parser.error("--checkpoint: only when keeping (a kept checkpoint is always restored)")
+    if args.restore and (args.checkpoint or args.update):
+        flag = "--checkpoint" if args.checkpoint else "--update"
+        parser.error(f"{flag}: only when keeping (a restore never replaces a run)")
     if args.restore:
         outcomes = restore_all(args.source, args.dest, args.only)
     else:
-        outcomes = keep_all(args.source, args.dest, args.checkpoint, args.only)
+        outcomes = keep_all(args.source, args.dest, args.checkpoint, args.only, args.update)
     if not outcomes:
         parser.error(f"{args.source}: no run below it matches --only {args.only}")
     verb = "restored" if args.restore else "kept"

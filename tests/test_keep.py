@@ -59,6 +59,14 @@ def test_a_kept_run_is_a_finished_run_and_restored_it_grows_exactly(compose_conf
     reference = tmp_path / "reference"
     build_runner(compose_config(*resumable(6)), reference).run()
     assert metrics_rows(back) == metrics_rows(reference)
+    # The grown run replaces its kept copy only when asked to, and no other run does.
+    with pytest.raises(keep.KeepError, match="already holds a run"):
+        keep.keep_run(back, kept_run, checkpoint=True)
+    with pytest.raises(keep.KeepError, match=r"holds another run \(its 2 rows .* this one's 4"):
+        keep.keep_run(finished, kept / rel_stopped, update=True)
+    keep.keep_run(back, kept_run, checkpoint=True, update=True)
+    (run,) = find_runs(kept, "two_door", ["rm_sprl"], "quick", [1])
+    assert run.status == FINISHED and len(run.metrics) == 6
     build_runner(compose_config(*resumable(4), "seed=2"), restored / rel_stopped).run()
     build_runner(compose_config(*resumable(4), "seed=2"), tmp_path / "reference2").run()
     assert metrics_rows(restored / rel_stopped) == metrics_rows(tmp_path / "reference2")
