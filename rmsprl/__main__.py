@@ -35,7 +35,7 @@ from rmsprl.config_errors import field_as_written, first_line
 from rmsprl.errors import ConfigError, RunError, full_key
 from rmsprl.provenance import git_commit
 from rmsprl.run_directory import FINISHED, StartPlan
-from rmsprl.run_files import FAILURE_FILE, PROVENANCE_FILE
+from rmsprl.run_files import FAILURE_FILE, LOCK_FILE, PROVENANCE_FILE
 
 if TYPE_CHECKING:
     from rmsprl.runner import CurriculumRunner
@@ -65,10 +65,6 @@ class RunFailed(Exception):
 
     def __str__(self) -> str:
         return str(self.args[1])
-
-
-# Locked (flock) by the process running the run.
-LOCK_FILE = ".lock"
 
 
 @contextlib.contextmanager

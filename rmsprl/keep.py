@@ -40,13 +40,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rmsprl import atomic
-from rmsprl.checkpoint import MANIFEST_FILE, CheckpointError, read_manifest
+from rmsprl.checkpoint import CheckpointError, read_checkpoint
+from rmsprl.run_directory import holds_a_run
 from rmsprl.run_files import (
     CHECKPOINTS_DIR,
     FINISHED,
     INCOMPLETE,
+    LOCK_FILE,
     METRICS_FILE,
-    RUN_FILES,
     TIMING_COLUMNS,
     checkpoint_directories,
     read_metrics,
@@ -57,7 +58,6 @@ from rmsprl.run_files import (
 log = logging.getLogger(__name__)
 
 CHECKPOINT_ARCHIVE = "checkpoint.tar.xz"  # the final checkpoint of a run kept with --checkpoint
-LOCK_FILE = ".lock"  # rmsprl.__main__'s: held by the process running the run
 LEFT_BEHIND = (CHECKPOINTS_DIR, LOCK_FILE)
 
 
@@ -99,7 +99,7 @@ def _being_run(run_dir: Path) -> bool:
 
 
 def _holds_a_run(path: Path) -> bool:
-    return any((path / name).exists() for name in (*RUN_FILES, CHECKPOINT_ARCHIVE))
+    return holds_a_run(path) or (path / CHECKPOINT_ARCHIVE).exists()
 
 
 def _status(run_dir: Path) -> tuple[str, str]:
@@ -174,17 +174,13 @@ def restore_run(kept_dir: Path, run_dir: Path) -> None:
 
 
 def _check_checkpoint(run_dir: Path) -> None:
-    (path,) = checkpoint_directories(run_dir) or [None]
-    if path is None:
+    complete = checkpoint_directories(run_dir)
+    if not complete:
         raise KeepError(f"{CHECKPOINT_ARCHIVE} holds no complete checkpoint")
     try:
-        manifest = read_manifest(path)
+        read_checkpoint(complete[-1])  # every file against its manifest, as a resume does
     except CheckpointError as err:
         raise KeepError(f"{CHECKPOINT_ARCHIVE}: {err}") from None
-    for name, record in manifest["files"].items():
-        problem = atomic.mismatch(path / name, record)
-        if problem is not None:
-            raise KeepError(f"{CHECKPOINT_ARCHIVE}: {name}: {problem} ({MANIFEST_FILE})")
 
 
 def keep_all(

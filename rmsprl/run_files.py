@@ -40,6 +40,7 @@ MARKER_FILE = "finished.json"  # written last: the run is finished
 RUN_CONFIG_FILE = "run_config.yaml"  # the resolved config, written at the first start
 PROVENANCE_FILE = "provenance.json"  # the commit that started the run
 FAILURE_FILE = "failure.json"  # why the last attempt failed
+LOCK_FILE = ".lock"  # flock-ed by the process running the run (rmsprl.__main__.exclusive)
 PRUNED_FILE = "pruned.json"  # a tuning study stopped this run early (rmsprl.tuning)
 CHECKPOINTS_DIR = "checkpoints"  # rmsprl.checkpoint: iteration_<k>/ each
 CHECKPOINT_PREFIX = "iteration_"

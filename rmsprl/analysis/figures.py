@@ -208,10 +208,10 @@ def _finished(runs: Sequence[Run], teacher: str) -> list[Run]:
     return sorted((r for r in runs if r.teacher == teacher and r.finished), key=lambda r: r.seed)
 
 
-def _reached(run: Run, level: float) -> float:
-    """The env steps at which ``run``'s evaluation success first reached ``level`` (NaN: never)."""
+def _reached(run: Run, level: float, x: str = "env_steps") -> float:
+    """The ``x`` at which ``run``'s evaluation success first reached ``level`` (NaN: never)."""
     m = run.metrics.dropna(subset=["eval_success"])
-    return first_at_or_above(m.env_steps, m.eval_success, level)
+    return first_at_or_above(m[x], m.eval_success, level)
 
 
 def _steps(value: float) -> str:
@@ -321,11 +321,6 @@ def final_intervals(exp: Experiment, name: str, runs: dict[str, list[Run]], out:
     )
 
 
-def _iteration_reached(run: Run, level: float) -> float:
-    m = run.metrics.dropna(subset=["eval_success"])
-    return first_at_or_above(m.iteration, m.eval_success, level)
-
-
 def beside_the_paper(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
     """The paper's claim about this figure, the published code's reference curves, and whether
     this reproduction agrees: which method reaches 90 % success first (seed medians), and
@@ -333,7 +328,7 @@ def beside_the_paper(exp: Experiment, name: str, runs: dict[str, list[Run]], out
     claim = CLAIMS[name]
     (case,) = exp.cases
     reached = {
-        t: np.array([_iteration_reached(r, SOONER_LEVEL) for r in _finished(runs[case], t)])
+        t: np.array([_reached(r, SOONER_LEVEL, "iteration") for r in _finished(runs[case], t)])
         for t in exp.teachers
     }
     reached = {t: v for t, v in reached.items() if len(v)}
