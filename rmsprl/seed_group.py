@@ -12,9 +12,12 @@ directory, written by the same pieces as a single run's (:mod:`rmsprl.run_direct
 
 Per lockstep step (SB3's ``collect_rollouts`` for one env): the learner acts for every seed;
 each env steps, and an episode that ends is reset at once (the final observation is what is
-stored, SB3's ``terminal_observation``); the transitions are stored; the learner trains when
-SB3's schedule says so. Every ``n_step`` steps each seed's iteration ends; the evaluation, when
-due, runs all seeds' policies together (:func:`rmsprl.evaluation.evaluate_together`).
+stored, SB3's ``terminal_observation``); the transitions are stored; every ``n_step`` steps each
+seed's iteration ends (the evaluation, when due, runs all seeds' policies together,
+:func:`rmsprl.evaluation.evaluate_together`); then the learner trains when SB3's schedule says
+so. That order is SB3's: its callback ends an iteration in ``on_step``, before the gradient step
+of the rollout that step completes. Given the same random numbers, a seed's run is SB3's SAC's
+run (``tests/test_batched_sac.py``, ``test_a_run_is_sb3_sacs_given_the_same_random_numbers``).
 
 Checkpoints are per seed, at every iteration boundary but the last, in each seed's own
 ``checkpoints/``: the seed's slice of the learner (its networks, optimiser states, α, random
@@ -271,13 +274,20 @@ class SeedGroupRunner:
                     m.obs = o
                 learner.store(obs, actions, rewards, next_obs, terminated, truncated)
                 obs = np.stack([m.obs for m in members])
+                step += 1
+                iteration_ends = step % self.n_step == 0
+                # ALGO LOGIC: SB3 ends an iteration in its callback's on_step, before the
+                # gradient step of the rollout that step completes: its teacher update and
+                # evaluation see the policy as it was before that step's update.
+                if iteration_ends:
+                    self._end_iteration(members, step, losses, iteration_logs)
                 if learner.train_due():
                     losses = learner.train()
-                step += 1
+                if iteration_ends and members[0].curriculum.iteration < self.iterations:
+                    for m in members:  # after the update: a resumed group goes on from here
+                        self._checkpoint(m)
                 if step % _BAR_EVERY == 0:
                     bar.update(_BAR_EVERY * len(members))
-                if step % self.n_step == 0:
-                    self._end_iteration(members, step, losses, iteration_logs)
             bar.update(bar.total - bar.n)
             for m in members:
                 self._write_final_results(m)
@@ -337,9 +347,6 @@ class SeedGroupRunner:
             )
             for write in m.run.writers:
                 write(row)
-        if members[0].curriculum.iteration < self.iterations:
-            for m in members:
-                self._checkpoint(m)
 
     def _checkpoint(self, m: _Member, keep: int | None = None) -> Path:
         state = {

@@ -77,6 +77,51 @@ def same(a, b):
     return all(np.array_equal(x, y) for x, y in zip(leaves(a), leaves(b), strict=True))
 
 
+def _dense(tree, i):
+    """Layer ``i`` of a flax parameter tree as torch's (weight, bias)."""
+    import torch
+
+    layer = tree["params"][f"_Linear_{i}"]["Dense_0"]
+    return torch.tensor(layer["kernel"].T), torch.tensor(layer["bias"])
+
+
+def _sb3_layers(model):
+    """SB3 SAC's linear layers in the order of the learner's flax layers, per network."""
+    import torch
+
+    def linears(module):
+        return [m for m in module.modules() if isinstance(m, torch.nn.Linear)]
+
+    def critic(module):
+        return linears(module.q_networks[0]) + linears(module.q_networks[1])
+
+    return {
+        "actor": linears(model.actor.latent_pi) + [model.actor.mu, model.actor.log_std],
+        "critic": critic(model.critic),
+        "critic_target": critic(model.critic_target),
+    }
+
+
+def copy_weights_into(model, params):
+    """One seed's actor, critics and target critics (``learner.params(i)``) into SB3's SAC."""
+    import torch
+
+    with torch.no_grad():
+        for name, layers in _sb3_layers(model).items():
+            for i, linear in enumerate(layers):
+                weight, bias = _dense(params[name], i)
+                linear.weight.copy_(weight)
+                linear.bias.copy_(bias)
+
+
+def assert_same_weights(model, params, **tolerance):
+    for name, layers in _sb3_layers(model).items():
+        for i, linear in enumerate(layers):
+            weight, bias = _dense(params[name], i)
+            np.testing.assert_allclose(linear.weight.detach(), weight, **tolerance)
+            np.testing.assert_allclose(linear.bias.detach(), bias, **tolerance)
+
+
 def test_actions_in_bounds_and_uniform_before_learning_starts():
     from scipy import stats
 
@@ -286,29 +331,8 @@ def test_updates_match_sb3_sac(monkeypatch):
         learner.store(obs, rng.uniform(-2, 2, (1, 1)), rng.normal(size=1), next_obs,
                       rng.random(1) < 0.1, [False])  # fmt: skip
 
-    def dense(tree, i):
-        layer = tree["params"][f"_Linear_{i}"]["Dense_0"]
-        return torch.tensor(layer["kernel"].T), torch.tensor(layer["bias"])
-
-    def copy_into(linears, tree, first):
-        with torch.no_grad():
-            for i, linear in enumerate(linears, start=first):
-                linear.weight.copy_(dense(tree, i)[0])
-                linear.bias.copy_(dense(tree, i)[1])
-
-    def linears(module):
-        return [m for m in module.modules() if isinstance(m, torch.nn.Linear)]
-
-    def sb3_actor():
-        return linears(model.actor.latent_pi) + [model.actor.mu, model.actor.log_std]
-
-    def sb3_critic(critic):
-        return linears(critic.q_networks[0]) + linears(critic.q_networks[1])
-
     start = learner.params(0)
-    copy_into(sb3_actor(), start["actor"], 0)
-    copy_into(sb3_critic(model.critic), start["critic"], 0)
-    copy_into(sb3_critic(model.critic_target), start["critic_target"], 0)
+    copy_weights_into(model, start)
 
     # The learner's random numbers, as train() draws them: minibatch indices, then per step
     # the policy's noise on the observations and on the next observations.
@@ -345,14 +369,113 @@ def test_updates_match_sb3_sac(monkeypatch):
     assert next(noises, None) is None and next(batches, None) is None  # all drawn, in order
     after = learner.params(0)
     assert not same(after["actor"], start["actor"])
-    for name, modules in (
-        ("actor", sb3_actor()),
-        ("critic", sb3_critic(model.critic)),
-        ("critic_target", sb3_critic(model.critic_target)),
-    ):
-        for i, linear in enumerate(modules):
-            weight, bias = dense(after[name], i)
-            np.testing.assert_allclose(linear.weight.detach(), weight, rtol=1e-4, atol=1e-6)
-            np.testing.assert_allclose(linear.bias.detach(), bias, rtol=1e-4, atol=1e-6)
+    assert_same_weights(model, after, rtol=1e-4, atol=1e-6)
     np.testing.assert_allclose(model.log_ent_coef.item(), after["log_ent_coef"], rtol=1e-5)
     assert not np.allclose(after["log_ent_coef"], 0.0)
+
+
+def test_a_run_is_sb3_sacs_given_the_same_random_numbers(tmp_path, monkeypatch):
+    """The whole loop, not only the update: a two-door run of SB3's SAC (the single runner, its
+    ``learn``, DummyVecEnv, replay buffer and callbacks) fed one seed-group seed's random
+    numbers (initial weights, warm-up actions, policy noise, minibatch indices) stores the
+    group's transitions, writes the group's rows and ends with its weights (to float32
+    rounding). The two learners differ in their random streams and nothing else."""
+    import jax
+    import jax.numpy as jnp
+    import torch
+    from conftest import compose_overrides, metrics_rows, resumable
+
+    from rmsprl import evaluation
+    from rmsprl.build import build_group, build_runner
+
+    # 5 iterations of 203 steps: the boundaries fall inside SB3's 5-step rollouts, the end
+    # (1015 steps) on one; SB3's learn ends on a whole rollout.
+    # Time-outs as well as terminations; a replay buffer that wraps round.
+    overrides = [*resumable(5), "seed=3", "env.max_episode_steps=60", "learner.buffer_size=400"]
+    group = build_group(
+        [compose_overrides(*overrides, "learner=batched_sac")], [tmp_path / "group"]
+    )
+    runner = build_runner(compose_overrides(*overrides, "learner=sac"), tmp_path / "sb3")
+    learner, model = group.learner, runner.learner
+    copy_weights_into(model, learner.params(0))
+    low, high = model.action_space.low, model.action_space.high
+    act_dim = low.size
+
+    # The group's draws, in its order (batched_sac.py: act_one, sample_indices, gradient_step).
+    keys = {name: key[0] for name, key in learner._keys.items()}
+    drawn = {"mode": None, "uniform": None, "noise": [], "steps": 0}
+
+    def acting(sample_action):
+        def wrapped(self, *args, **kwargs):
+            keys["act"], noise_key, uniform_key = jax.random.split(keys["act"], 3)
+            uniform = jax.random.uniform(uniform_key, (act_dim,), jnp.float32, -1.0, 1.0)
+            drawn["uniform"] = low + 0.5 * (np.asarray(uniform) + 1.0) * (high - low)
+            drawn["noise"] = [np.asarray(jax.random.normal(noise_key, (1, act_dim)))]
+            drawn["mode"], drawn["steps"] = "act", drawn["steps"] + 1
+            try:
+                return sample_action(self, *args, **kwargs)
+            finally:
+                drawn["mode"] = None
+
+        return wrapped
+
+    def sample(buffer, batch_size, env=None):
+        keys["train"], sample_key = jax.random.split(keys["train"])
+        upper = buffer.buffer_size if buffer.full else buffer.pos
+        idx = np.asarray(jax.random.randint(sample_key, (1, batch_size), 0, upper))[0]
+        keys["train"], pi_key, next_key = jax.random.split(keys["train"], 3)
+        drawn["noise"] = [np.asarray(jax.random.normal(k, (batch_size, act_dim))) for k in
+                          (pi_key, next_key)]  # fmt: skip
+        drawn["mode"] = "train"
+        return buffer._get_samples(idx, env=env)
+
+    def evaluating(evaluate_together):
+        def wrapped(evaluators, act):
+            def noisy(obs, active):  # the group draws noise for every episode, running or not
+                keys["eval"], noise_key = jax.random.split(keys["eval"])
+                noise = np.asarray(jax.random.normal(noise_key, (active.shape[1], act_dim)))
+                drawn["noise"], drawn["mode"] = [noise[active[0]]], "eval"
+                try:
+                    return act(obs, active)
+                finally:
+                    drawn["mode"] = None
+
+            return evaluate_together(evaluators, noisy)
+
+        return wrapped
+
+    def rsample(self, sample_shape=()):
+        assert drawn["mode"] in ("act", "train", "eval"), "a draw the group does not make"
+        return self.loc + self.scale * torch.tensor(drawn["noise"].pop(0))
+
+    # On the classes: the runner's checkpoints pickle the instances.
+    monkeypatch.setattr(type(model), "_sample_action", acting(type(model)._sample_action))
+    monkeypatch.setattr(type(model.action_space), "sample", lambda *a, **k: drawn["uniform"])
+    monkeypatch.setattr(type(model.replay_buffer), "sample", sample)
+    monkeypatch.setattr(torch.distributions.Normal, "rsample", rsample)
+    monkeypatch.setattr(evaluation, "evaluate_together", evaluating(evaluation.evaluate_together))
+    runner.run()
+    monkeypatch.undo()
+    group.run()
+
+    steps = 5 * 203
+    assert drawn["steps"] == model.num_timesteps == steps
+    assert learner.n_updates == model._n_updates == (steps - 100) // 5
+    sb3 = model.replay_buffer
+    assert sb3.full and learner.full and sb3.pos == learner.pos == steps % 400
+    ours = {name: array[0] for name, array in learner.buffers.items()}
+    dones = sb3.dones[:, 0] * (1 - sb3.timeouts[:, 0])  # what SB3 trains on
+    assert dones.any() and sb3.timeouts.any()  # both kinds of episode end
+    np.testing.assert_array_equal(ours["dones"], dones)
+    for name in ("observations", "next_observations", "actions", "rewards"):
+        np.testing.assert_allclose(ours[name], getattr(sb3, name)[:, 0].reshape(
+            ours[name].shape), rtol=1e-4, atol=1e-5, err_msg=name)  # fmt: skip
+    sb3_rows, group_rows = metrics_rows(tmp_path / "sb3"), metrics_rows(tmp_path / "group")
+    assert [r.keys() for r in sb3_rows] == [r.keys() for r in group_rows]
+    for a, b in zip(sb3_rows, group_rows, strict=True):
+        for column in a:
+            x, y = float(a[column] or "nan"), float(b[column] or "nan")
+            np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-5, err_msg=column)
+    assert_same_weights(model, learner.params(0), rtol=1e-3, atol=1e-5)
+    np.testing.assert_allclose(model.log_ent_coef.item(), learner.params(0)["log_ent_coef"],
+                               rtol=1e-4)  # fmt: skip
