@@ -104,6 +104,29 @@ def test_an_interrupted_group_resumes_to_the_same_rows(tmp_path):
         assert sorted(os.listdir(second / CHECKPOINTS_DIR)) == ["iteration_000004"]
 
 
+def test_a_group_resumes_exactly_from_an_iteration_that_ends_on_a_gradient_step(tmp_path):
+    """Iteration 5 ends at step 1015, which also completes a 5-step rollout: its row comes
+    before that rollout's gradient step (SB3's order), its checkpoint after it, so a group
+    resumed from it takes the step once and gives the uninterrupted group's rows."""
+    six = [*resumable(6), "learner=batched_sac"]
+
+    def group(root, writers=None):
+        dirs = [root / f"seed{s}" for s in (1, 2)]
+        runner = build_group([compose_overrides(*six, f"seed={s}") for s in (1, 2)], dirs)
+        runner.runs[0].writers.extend(writers or [])
+        runner.run()
+        return dirs
+
+    reference = group(tmp_path / "reference")
+    with pytest.raises(KeyboardInterrupt):
+        group(tmp_path / "resumed", writers=interrupt_after(6))
+    resumed = [tmp_path / "resumed" / f"seed{s}" for s in (1, 2)]
+    assert latest_checkpoint(resumed[0]).name == "iteration_000005"
+    group(tmp_path / "resumed")
+    for first, second in zip(reference, resumed, strict=True):
+        assert metrics_rows(first) == metrics_rows(second)
+
+
 def test_a_finished_group_grows_to_the_rows_of_a_longer_group(tmp_path):
     longer = [*resumable(6), "learner=batched_sac"]
     dirs = [tmp_path / "grown" / f"seed{s}" for s in (1, 2)]
