@@ -72,6 +72,32 @@ def test_a_kept_run_is_a_finished_run_and_restored_it_grows_exactly(compose_conf
     assert metrics_rows(restored / rel_stopped) == metrics_rows(tmp_path / "reference2")
 
 
+def test_a_kept_seed_group_grows_exactly(compose_config, tmp_path, caplog):
+    """A seed group's runs (learner=batched_sac, per-seed .npz checkpoints) kept and restored
+    grow, as a group, to the rows of a longer group made in one go."""
+    pytest.importorskip("rmsprl.batched_sac", exc_type=ImportError)  # the sbx extra
+    from rmsprl.build import build_group
+
+    def group(iterations, dirs):
+        cfgs = [compose_config(*resumable(iterations), "learner=batched_sac", f"seed={s}")
+                for s in (1, 2)]  # fmt: skip
+        build_group(cfgs, dirs).run()
+
+    root = tmp_path / "outputs"
+    dirs = [run_directory(root, "two_door", "rm_sprl", "quick", s) for s in (1, 2)]
+    group(4, dirs)
+    assert all(o.done for o in keep.keep_all(root, tmp_path / "kept", checkpoint=True))
+    assert all(o.done for o in keep.restore_all(tmp_path / "kept", tmp_path / "restored"))
+    back = [tmp_path / "restored" / d.relative_to(root) for d in dirs]
+    with caplog.at_level(logging.INFO, logger="rmsprl.seed_group"):
+        group(6, back)
+    assert "resuming seeds [1, 2] from iteration 4 of 6" in caplog.text  # not started again
+    straight = [tmp_path / "straight" / f"seed{s}" for s in (1, 2)]
+    group(6, straight)
+    for grown, reference in zip(back, straight, strict=True):
+        assert len(metrics_rows(grown)) == 6 and metrics_rows(grown) == metrics_rows(reference)
+
+
 def test_nothing_is_overwritten_and_a_damaged_copy_is_refused(tmp_path, runs):
     root, finished, _ = runs
     kept = tmp_path / "kept"
