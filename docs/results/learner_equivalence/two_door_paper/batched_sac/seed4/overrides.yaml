@@ -1,7 +1,0 @@
-- case=two_door
-- teacher=rm_sprl
-- budget=paper
-- case.self_paced.k_offset=20
-- runner.iterations=200
-- seed=4
-- learner=batched_sac
