@@ -23,13 +23,14 @@ from rmsprl.run_files import CHECKPOINTS_DIR, METRICS_FILE, read_metrics  # noqa
 GROUP = [*resumable(4), "learner=batched_sac"]
 
 
-def configs(seeds, *extra):
-    return [compose_overrides(*GROUP, *extra, f"seed={s}") for s in seeds]
+def configs(seeds, *extra, iterations=4):
+    group = [*resumable(iterations), "learner=batched_sac"]
+    return [compose_overrides(*group, *extra, f"seed={s}") for s in seeds]
 
 
-def run_group(seeds, root: Path, *extra, writers=None):
+def run_group(seeds, root: Path, *extra, writers=None, iterations=4):
     dirs = [root / f"seed{s}" for s in seeds]
-    group = build_group(configs(seeds, *extra), dirs)
+    group = build_group(configs(seeds, *extra, iterations=iterations), dirs)
     if writers is not None:
         group.runs[0].writers.extend(writers)
     group.run()
@@ -108,21 +109,12 @@ def test_a_group_resumes_exactly_from_an_iteration_that_ends_on_a_gradient_step(
     """Iteration 5 ends at step 1015, which also completes a 5-step rollout: its row comes
     before that rollout's gradient step (SB3's order), its checkpoint after it, so a group
     resumed from it takes the step once and gives the uninterrupted group's rows."""
-    six = [*resumable(6), "learner=batched_sac"]
-
-    def group(root, writers=None):
-        dirs = [root / f"seed{s}" for s in (1, 2)]
-        runner = build_group([compose_overrides(*six, f"seed={s}") for s in (1, 2)], dirs)
-        runner.runs[0].writers.extend(writers or [])
-        runner.run()
-        return dirs
-
-    reference = group(tmp_path / "reference")
+    reference = run_group([1, 2], tmp_path / "reference", iterations=6)
     with pytest.raises(KeyboardInterrupt):
-        group(tmp_path / "resumed", writers=interrupt_after(6))
+        run_group([1, 2], tmp_path / "resumed", writers=interrupt_after(6), iterations=6)
     resumed = [tmp_path / "resumed" / f"seed{s}" for s in (1, 2)]
     assert latest_checkpoint(resumed[0]).name == "iteration_000005"
-    group(tmp_path / "resumed")
+    run_group([1, 2], tmp_path / "resumed", iterations=6)
     for first, second in zip(reference, resumed, strict=True):
         assert metrics_rows(first) == metrics_rows(second)
 
