@@ -4,7 +4,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rmsprl.analysis.learner_equivalence import main, read_app_runs, summarise
+from rmsprl.analysis import stats
+from rmsprl.analysis.learner_equivalence import (
+    main,
+    milestones,
+    plot_reached,
+    read_app_runs,
+    summarise,
+)
 
 
 def curves(shift: float, seeds: int = 5) -> pd.DataFrame:
@@ -105,3 +112,82 @@ def test_a_run_short_of_until_iteration_is_refused_before_writing(tmp_path, caps
     assert "has 4 iterations" in capsys.readouterr().err and not out.exists()
     main([*args, "--until-iteration", "4"])
     assert "up to iteration 4" in (out / "README.md").read_text()
+
+
+def success_curves(takeoff: dict[str, list[float]]) -> pd.DataFrame:
+    """Success 0 until a seed's take-off iteration, 1 from there (inf: never), evaluated at
+    every second iteration up to 10 and NaN between, as the app's rows are."""
+    rows = []
+    for learner, times in takeoff.items():
+        for seed, at in enumerate(times, start=1):
+            for i in range(1, 11):
+                success = (0.6 if i == at else float(i > at)) if i % 2 == 0 else np.nan
+                rows.append(
+                    {"learner": learner, "seed": seed, "iteration": i, "env_steps": 100 * i,
+                     "eval_success": success}
+                )  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def test_milestones_time_the_take_off_and_test_counts_and_times():
+    inf = np.inf
+    curves = success_curves({"sb3_sac": [2, 4, 4, 6, 8], "batched_sac": [6, inf, inf, inf, inf]})
+    seeds, table = milestones(curves)
+    sb3 = seeds[seeds.learner == "sb3_sac"]
+    # 50 % is crossed at the take-off evaluation (0.6), 90 % at the next one
+    assert sb3["iteration at 50%"].tolist() == [2, 4, 4, 6, 8]
+    assert sb3["iteration at 90%"].tolist() == [4, 6, 6, 8, 10]
+    group = seeds[seeds.learner == "batched_sac"]
+    assert (
+        group["iteration at 50%"].iloc[0] == 6 and group["iteration at 50%"].iloc[1:].isna().all()
+    )
+    half = table[table.level == "50%"].set_index("learner")
+    sb3_row, group_row = half.iloc[0], half.iloc[1]
+    assert (sb3_row.reached, group_row.reached) == (5, 1)
+    assert sb3_row["median iteration"] == 4 and group_row["median iteration"] == np.inf
+    assert sb3_row["last iteration"] == 8 and np.isnan(group_row["last iteration"])
+    # 5 of 5 against 1 of 5: Fisher's two-sided p is 2 * C(5,1) / C(10,6) = 10 / 210
+    assert group_row["Fisher p (counts)"] == pytest.approx(10 / 210)
+    assert group_row["Mann–Whitney p (times)"] < 0.05
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    plot_reached(curves, ax)
+    shares = {line.get_label(): line.get_ydata() for line in ax.lines}
+    plt.close(fig)
+    # evaluations at 2, 4, ..., 10: the share of seeds that had reached the level by each
+    assert list(shares["SB3 SAC (one seed at a time): 50%, n=5"]) == [0.2, 0.6, 0.8, 1.0, 1.0]
+    assert list(shares["seed-batched SAC (group): 90%, n=5"]) == [0, 0, 0, 0.2, 0.2]
+    same = success_curves({"sb3_sac": [2, 4, inf, 6, inf], "batched_sac": [4, 2, 6, inf, inf]})
+    _, table = milestones(same)
+    row = table[(table.level == "50%") & table.learner.str.startswith("seed-batched")].iloc[0]
+    assert row["Fisher p (counts)"] == pytest.approx(1.0) and row["Mann–Whitney p (times)"] > 0.5
+
+
+def test_reach_time_and_count_tests():
+    nan = np.nan
+    assert stats.reach_time_test([1, 2, 3, 4], [5, 6, nan, nan]) < 0.05
+    assert stats.reach_time_test([5, 6, nan, nan], [1, 2, 3, 4]) < 0.05  # two-sided
+    assert stats.reach_time_test([1, 2, 3, 4], [5, 6, nan, nan], "greater") > 0.5
+    assert np.isnan(stats.reach_time_test([nan], [nan, nan]))
+    assert stats.reached_count_test([1, 2, 3], [nan, nan, nan]) == pytest.approx(0.1)
+    assert stats.reached_count_test([1, nan], [nan, 3]) == pytest.approx(1.0)
+    assert np.isnan(stats.reached_count_test([], [1.0]))
+
+
+def test_the_report_page_has_the_milestones_when_there_is_success(tmp_path):
+    for root, takeoff in (("sb3", (4, 6)), ("group", (6, 99))):
+        for seed, at in enumerate(takeoff, start=1):
+            run = tmp_path / root / f"seed{seed}"
+            run.mkdir(parents=True)
+            lines = ["iteration,env_steps,eval_return,eval_success"]
+            lines += [f"{i},{100 * i},{0.1 * i},{float(i >= at)}" for i in range(1, 9)]
+            (run / "metrics.csv").write_text("\n".join(lines) + "\n")
+    out = tmp_path / "report"
+    main(["--runs", str(tmp_path / "sb3"), str(tmp_path / "group"), "--out", str(out)])
+    page = (out / "README.md").read_text()
+    assert "## when evaluation success first reached 50 % and 90 %" in page
+    assert "| 50% | seed-batched SAC (group) | 2 | 1 | inf | 6 |" in page

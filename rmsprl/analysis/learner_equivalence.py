@@ -10,6 +10,9 @@ steps on the same ``eval_episodes`` episodes (fixed reset seeds). Writes ``curve
 per learner, seed and evaluation), ``equivalence.png`` (mean and 95 % t-interval across seeds
 per learner) and ``README.md``: per learner the final return and the normalised area under the
 return curve (mean, std, min/median/max over seeds) and Welch's test of the two learners on each.
+Where the curves have evaluation success, the page also times each seed's take-off (the first
+evaluation at 50 % and at 90 %) and tests how often (Fisher) and how soon (Mann–Whitney) the two
+learners' seeds got there, and the figure has a panel of the share of seeds that had.
 ``--no-run`` rebuilds the figure and the page from an existing ``curves.csv``.
 """
 
@@ -30,7 +33,15 @@ from scipy import stats as scipy_stats
 from rmsprl import CONF_DIR
 from rmsprl.analysis.markdown import markdown_table
 from rmsprl.analysis.plots import LineStyle, plot_band
-from rmsprl.analysis.stats import normalized_area, welch_interval, welch_test
+from rmsprl.analysis.stats import (
+    first_at_or_above,
+    median_reached,
+    normalized_area,
+    reach_time_test,
+    reached_count_test,
+    welch_interval,
+    welch_test,
+)
 
 log = logging.getLogger(__name__)
 
@@ -197,6 +208,53 @@ def summarise(curves: pd.DataFrame, metric: str) -> tuple[pd.DataFrame, pd.DataF
     return seeds, pd.DataFrame(rows)
 
 
+MILESTONES = (0.5, 0.9)  # evaluation success levels whose first crossing is timed
+
+
+def milestones(curves: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """When each seed's evaluation success first reached 50 % and 90 %, and per learner and
+    level: how many seeds reached it, the median (a seed that never did counts as later than
+    every one that did), the first and last, Fisher's exact test of the two learners' counts
+    and Mann–Whitney's two-sided test of their times (never reached: later than all).
+
+    Success on a sparse task is close to all or nothing per seed, so the time it takes off is
+    what the learners differ in, not its level at the end; a Welch test of final success sees
+    a handful of 0s and 1s. Times are iterations where the curves have them, else env steps."""
+    x = "iteration" if "iteration" in curves and curves["iteration"].notna().all() else "env_steps"
+    evaluated = curves.dropna(subset=["eval_success"])
+    per_seed = []
+    for (learner, seed), run in evaluated.groupby(["learner", "seed"]):
+        run = run.sort_values(x)
+        row = {"learner": learner, "seed": seed, "last evaluated": run[x].iloc[-1]}
+        for level in MILESTONES:
+            row[f"{x} at {level:.0%}"] = first_at_or_above(run[x], run.eval_success, level)
+        per_seed.append(row)
+    seeds = pd.DataFrame(per_seed)
+    rows = []
+    for level in MILESTONES:
+        column = f"{x} at {level:.0%}"
+        times = {name: seeds[seeds.learner == name][column].to_numpy() for name in LEARNERS}
+        count_p = reached_count_test(times["sb3_sac"], times["batched_sac"])
+        time_p = reach_time_test(times["sb3_sac"], times["batched_sac"])
+        for name, t in times.items():
+            hit = t[np.isfinite(t)]
+            group = name == "batched_sac"
+            rows.append(
+                {
+                    "level": f"{level:.0%}",
+                    "learner": LEARNERS[name],
+                    "seeds": len(t),
+                    "reached": len(hit),
+                    f"median {x}": median_reached(t),
+                    f"first {x}": hit.min() if len(hit) else np.nan,
+                    f"last {x}": t.max() if len(hit) == len(t) else np.nan,
+                    "Fisher p (counts)": count_p if group else np.nan,
+                    "Mann–Whitney p (times)": time_p if group else np.nan,
+                }
+            )
+    return seeds, pd.DataFrame(rows)
+
+
 def plot_metric(curves: pd.DataFrame, metric: str, ax: Any) -> Any:
     """Per learner the mean of ``metric`` over seeds and its 95 % t-interval, on ``ax``."""
     colors = {"sb3_sac": "tab:blue", "batched_sac": "tab:orange"}
@@ -214,6 +272,29 @@ def plot_metric(curves: pd.DataFrame, metric: str, ax: Any) -> Any:
     return ax
 
 
+def plot_reached(curves: pd.DataFrame, ax: Any) -> Any:
+    """Per learner and level the share of seeds whose evaluation success has reached the level
+    by each evaluation (a step curve, 0 to 1), on ``ax``: when the learners take off."""
+    seeds, _ = milestones(curves)
+    x = "iteration" if "iteration at 50%" in seeds else "env_steps"
+    grid = np.sort(curves.dropna(subset=["eval_success"])[x].unique())
+    colors = {"sb3_sac": "tab:blue", "batched_sac": "tab:orange"}
+    for name, label in LEARNERS.items():
+        mine = seeds[seeds.learner == name]
+        for level, style in zip(MILESTONES, ("--", "-"), strict=True):
+            times = mine[f"{x} at {level:.0%}"].to_numpy()
+            share = [(times <= g).mean() for g in grid]  # NaN (never) is never <= g
+            ax.step(grid, share, where="post", color=colors[name], linestyle=style,
+                    label=f"{label}: {level:.0%}, n={len(times)}")  # fmt: skip
+    ax.set_xlabel(x.replace("_", " "))
+    ax.set_ylabel("share of seeds that reached the level")
+    ax.set_ylim(-0.03, 1.03)
+    ax.set_title("evaluation success first at 50 % (dashed) and 90 % (solid)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+    return ax
+
+
 def metrics_of(curves: pd.DataFrame) -> list[str]:
     return [m for m in METRICS if m in curves and curves[m].notna().any()]
 
@@ -226,12 +307,15 @@ def report(curves: pd.DataFrame, out: Path, title: str, intro: str) -> str:
     import matplotlib.pyplot as plt
 
     metrics = metrics_of(curves)
-    cols = min(2, len(metrics))
-    rows = -(-len(metrics) // cols)
+    panels = len(metrics) + ("eval_success" in metrics)
+    cols = min(2, panels)
+    rows = -(-panels // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(6.0 * cols, 4.2 * rows), squeeze=False)
     for metric, ax in zip(metrics, axes.flat, strict=False):
         plot_metric(curves, metric, ax)
-    for ax in axes.flat[len(metrics) :]:
+    if "eval_success" in metrics:
+        plot_reached(curves, axes.flat[len(metrics)])
+    for ax in axes.flat[panels:]:
         ax.set_visible(False)
     axes[0][0].legend()
     fig.suptitle(f"{title}: mean and 95 % t-interval over seeds")
@@ -243,6 +327,18 @@ def report(curves: pd.DataFrame, out: Path, title: str, intro: str) -> str:
         seeds, table = summarise(curves, metric)
         page += f"\n## {METRICS[metric]}\n\n{markdown_table(table)}\n\nPer seed:\n\n"
         page += markdown_table(seeds) + "\n"
+    if "eval_success" in metrics:
+        seeds, table = milestones(curves)
+        page += (
+            "\n## when evaluation success first reached 50 % and 90 %\n\n"
+            f"{markdown_table(table)}\n\nA seed that never reached the level counts as later "
+            "than every seed that did (`inf` median: half of the seeds or more never did; no "
+            "last: some seed never did). Fisher's exact test asks whether the two learners' "
+            "seeds reached it as often, Mann–Whitney's U test (two-sided, exact permutations) "
+            "whether they reached it as soon.\n\nPer seed (empty: never):\n\n"
+            + markdown_table(seeds)
+            + "\n"
+        )
     return page
 
 

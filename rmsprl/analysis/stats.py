@@ -3,8 +3,8 @@
 What the figures, tables and the sweep report compute from their numbers: a median and its
 interquartile range across seeds, the interquartile mean with a bootstrap interval (rliable's
 convention for final performance), Welch's t-test between methods, when a curve reaches or
-settles at a level and whether one method gets there sooner than another, and the area under a
-curve.
+settles at a level, whether one method gets there sooner than another or as often, and the area
+under a curve.
 """
 
 from __future__ import annotations
@@ -177,20 +177,38 @@ def median_reached(times: ArrayLike) -> float:
 
 def sooner_test(reference: ArrayLike, values: ArrayLike) -> float:
     """One-sided Mann–Whitney U test that the reference's times to reach a level are earlier
-    than ``values``'s: the p-value. A seed that never reached it (NaN) ranks after every seed
-    that did, and ties with the others that did not; NaN when a side has no seed, or no seed on
-    either side reached it.
+    than ``values``'s: the p-value (:func:`reach_time_test`, ``alternative="less"``)."""
+    return reach_time_test(reference, values, alternative="less")
+
+
+def reach_time_test(a: ArrayLike, b: ArrayLike, alternative: str = "two-sided") -> float:
+    """Mann–Whitney's U test of two sets of seeds' times to reach a level: the p-value. A seed
+    that never reached it (NaN) ranks after every seed that did, and ties with the others that
+    did not; NaN when a side has no seed, or no seed on either side reached it. ``alternative``
+    is scipy's: ``"less"`` tests that ``a``'s times are earlier.
 
     The p-value is a permutation test's, exact over every split of the pooled seeds when there
     are at most ``EXACT_SPLITS`` of them (else 9999 seeded resamples): never-reached seeds tie,
     and the normal approximation scipy uses with ties is too small for a handful of seeds."""
-    ref, v = (np.asarray(a, dtype=float) for a in (reference, values))
-    if not len(ref) or not len(v) or np.isnan(np.concatenate([ref, v])).all():
+    a, b = (np.asarray(v, dtype=float) for v in (a, b))
+    if not len(a) or not len(b) or np.isnan(np.concatenate([a, b])).all():
         return math.nan
-    ref, v = (np.where(np.isnan(a), math.inf, a) for a in (ref, v))
-    exact = math.comb(len(ref) + len(v), len(ref)) <= EXACT_SPLITS
+    a, b = (np.where(np.isnan(v), math.inf, v) for v in (a, b))
+    exact = math.comb(len(a) + len(b), len(a)) <= EXACT_SPLITS
     method = scipy_stats.PermutationMethod(n_resamples=math.inf if exact else 9999, rng=0)
-    return float(scipy_stats.mannwhitneyu(ref, v, alternative="less", method=method).pvalue)
+    return float(scipy_stats.mannwhitneyu(a, b, alternative=alternative, method=method).pvalue)
+
+
+def reached_count_test(a: ArrayLike, b: ArrayLike) -> float:
+    """Fisher's exact test, two-sided, of how many seeds of each side reached a level (a finite
+    time; NaN is never): the p-value, NaN when a side has no seed. For an outcome that is all or
+    nothing per seed this is the test that asks whether the two reach it as often."""
+    a, b = (np.asarray(v, dtype=float) for v in (a, b))
+    if not len(a) or not len(b):
+        return math.nan
+    hits = [int(np.isfinite(a).sum()), int(np.isfinite(b).sum())]
+    table = [hits, [len(a) - hits[0], len(b) - hits[1]]]
+    return float(scipy_stats.fisher_exact(table).pvalue)
 
 
 EXACT_SPLITS = 20_000  # 5 seeds against 10 is 3003 splits, 10 against 10 is 184 756
