@@ -374,24 +374,32 @@ def test_updates_match_sb3_sac(monkeypatch):
     assert not np.allclose(after["log_ent_coef"], 0.0)
 
 
-def test_a_run_is_sb3_sacs_given_the_same_random_numbers(tmp_path, monkeypatch):
-    """The whole loop, not only the update: a two-door run of SB3's SAC (the single runner, its
-    ``learn``, DummyVecEnv, replay buffer and callbacks) fed one seed-group seed's random
-    numbers (initial weights, warm-up actions, policy noise, minibatch indices) stores the
-    group's transitions, writes the group's rows and ends with its weights (to float32
-    rounding). The two learners differ in their random streams and nothing else."""
+def assert_same_rows(run_a, run_b):
+    """Two run directories' ``metrics.csv`` rows: the same columns, values to float32 rounding."""
+    from conftest import metrics_rows
+
+    rows_a, rows_b = metrics_rows(run_a), metrics_rows(run_b)
+    assert [r.keys() for r in rows_a] == [r.keys() for r in rows_b]
+    for a, b in zip(rows_a, rows_b, strict=True):
+        for column in a:
+            x, y = float(a[column] or "nan"), float(b[column] or "nan")
+            np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-5, err_msg=column)
+
+
+def run_sb3_on_the_groups_random_numbers(tmp_path, monkeypatch, overrides):
+    """A two-door run of SB3's SAC (the single runner, its ``learn``, DummyVecEnv, replay
+    buffer and callbacks) fed one seed-group seed's random numbers (initial weights, warm-up
+    actions, policy noise, minibatch indices, evaluation noise), and the group of that seed,
+    both with ``overrides``: (SB3's model, the group's learner, the number of actions SB3 drew)
+    after both ran."""
     import jax
     import jax.numpy as jnp
     import torch
-    from conftest import compose_overrides, metrics_rows, resumable
+    from conftest import compose_overrides
 
     from rmsprl import evaluation
     from rmsprl.build import build_group, build_runner
 
-    # 5 iterations of 203 steps: the boundaries fall inside SB3's 5-step rollouts, the end
-    # (1015 steps) on one; SB3's learn ends on a whole rollout.
-    # Time-outs as well as terminations; a replay buffer that wraps round.
-    overrides = [*resumable(5), "seed=3", "env.max_episode_steps=60", "learner.buffer_size=400"]
     group = build_group(
         [compose_overrides(*overrides, "learner=batched_sac")], [tmp_path / "group"]
     )
@@ -457,9 +465,24 @@ def test_a_run_is_sb3_sacs_given_the_same_random_numbers(tmp_path, monkeypatch):
     runner.run()
     monkeypatch.undo()
     group.run()
+    return model, learner, drawn["steps"]
 
+
+def test_a_run_is_sb3_sacs_given_the_same_random_numbers(tmp_path, monkeypatch):
+    """The whole loop, not only the update: SB3's SAC fed one group seed's random numbers
+    stores the group's transitions, writes the group's rows and ends with its weights (to
+    float32 rounding). The two learners differ in their random streams and nothing else."""
+    from conftest import resumable
+
+    # 5 iterations of 203 steps: the boundaries fall inside SB3's 5-step rollouts, the end
+    # (1015 steps) on one; SB3's learn ends on a whole rollout.
+    # Time-outs as well as terminations; a replay buffer that wraps round.
+    overrides = [*resumable(5), "seed=3", "env.max_episode_steps=60", "learner.buffer_size=400"]
+    model, learner, drawn_steps = run_sb3_on_the_groups_random_numbers(
+        tmp_path, monkeypatch, overrides
+    )
     steps = 5 * 203
-    assert drawn["steps"] == model.num_timesteps == steps
+    assert drawn_steps == model.num_timesteps == steps
     assert learner.n_updates == model._n_updates == (steps - 100) // 5
     sb3 = model.replay_buffer
     assert sb3.full and learner.full and sb3.pos == learner.pos == steps % 400
@@ -470,12 +493,29 @@ def test_a_run_is_sb3_sacs_given_the_same_random_numbers(tmp_path, monkeypatch):
     for name in ("observations", "next_observations", "actions", "rewards"):
         np.testing.assert_allclose(ours[name], getattr(sb3, name)[:, 0].reshape(
             ours[name].shape), rtol=1e-4, atol=1e-5, err_msg=name)  # fmt: skip
-    sb3_rows, group_rows = metrics_rows(tmp_path / "sb3"), metrics_rows(tmp_path / "group")
-    assert [r.keys() for r in sb3_rows] == [r.keys() for r in group_rows]
-    for a, b in zip(sb3_rows, group_rows, strict=True):
-        for column in a:
-            x, y = float(a[column] or "nan"), float(b[column] or "nan")
-            np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-5, err_msg=column)
+    assert_same_rows(tmp_path / "sb3", tmp_path / "group")
     assert_same_weights(model, learner.params(0), rtol=1e-3, atol=1e-5)
+    np.testing.assert_allclose(model.log_ent_coef.item(), learner.params(0)["log_ent_coef"],
+                               rtol=1e-4)  # fmt: skip
+
+
+@pytest.mark.slow
+def test_paper_iterations_are_sb3_sacs_given_the_same_random_numbers(tmp_path, monkeypatch):
+    """The same at the paper's settings for five 16384-step iterations (81 920 env steps, about
+    16 000 gradient steps; 7 min here): SB3's entropy coefficient ('auto', from 1.0),
+    learning_starts 500, the 150 000-step buffer and the env's own episode length. The rows
+    are the same; the weights drift apart by float32 rounding only (measured: at most 4e-4,
+    weights up to 1.4; log α to 1e-5)."""
+    from conftest import resumable
+
+    overrides = [*resumable(5), "runner.n_step=16384", "seed=3", "learner.ent_coef=auto",
+                 "learner.learning_starts=500"]  # fmt: skip
+    model, learner, drawn_steps = run_sb3_on_the_groups_random_numbers(
+        tmp_path, monkeypatch, overrides
+    )
+    assert drawn_steps == model.num_timesteps == 5 * 16384
+    assert learner.n_updates == model._n_updates == (5 * 16384 - 500) // 5
+    assert_same_rows(tmp_path / "sb3", tmp_path / "group")
+    assert_same_weights(model, learner.params(0), rtol=0.0, atol=2e-3)
     np.testing.assert_allclose(model.log_ent_coef.item(), learner.params(0)["log_ent_coef"],
                                rtol=1e-4)  # fmt: skip
