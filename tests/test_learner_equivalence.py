@@ -191,3 +191,28 @@ def test_the_report_page_has_the_milestones_when_there_is_success(tmp_path):
     page = (out / "README.md").read_text()
     assert "## when evaluation success first reached 50 % and 90 %" in page
     assert "| 50% | seed-batched SAC (group) | 2 | 1 | inf | 6 |" in page
+
+
+def test_short_runs_are_left_out_by_name_when_asked(tmp_path, capsys):
+    write_run(tmp_path / "sb3" / "seed1", 4, 1)
+    write_run(tmp_path / "sb3" / "seed2", 6, 2)
+    for seed in (1, 2):
+        write_run(tmp_path / "group" / f"seed{seed}", 6, seed)
+    out = tmp_path / "report"
+    args = ["--runs", str(tmp_path / "sb3"), str(tmp_path / "group"), "--out", str(out)]
+    with pytest.raises(SystemExit):
+        main([*args, "--leave-out-short"])  # only with --until-iteration
+    assert "--leave-out-short: only with --until-iteration" in capsys.readouterr().err
+    main([*args, "--until-iteration", "5", "--leave-out-short"])
+    curves = pd.read_csv(out / "curves.csv")
+    assert sorted(set(zip(curves.learner, curves.seed, strict=True))) == [
+        ("batched_sac", 1), ("batched_sac", 2), ("sb3_sac", 2)
+    ]  # fmt: skip
+    page = (out / "README.md").read_text()
+    assert "Left out, short of iteration 5** (`--leave-out-short`): SB3 SAC" in page
+    assert "seed 1: 4 iterations." in page
+    main(["--no-run", "--out", str(out)])
+    assert (out / "README.md").read_text() == page
+    with pytest.raises(SystemExit):  # a learner with no run left
+        main([*args, "--until-iteration", "7", "--leave-out-short"])
+    assert "no run has reached iteration 7" in capsys.readouterr().err

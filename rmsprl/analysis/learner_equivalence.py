@@ -192,7 +192,7 @@ def summarise(curves: pd.DataFrame, metric: str) -> tuple[pd.DataFrame, pd.DataF
                     "learner": LEARNERS[name],
                     "seeds": len(values),
                     "mean": values.mean(),
-                    "std": values.std(ddof=1),
+                    "std": values.std(ddof=1) if len(values) > 1 else np.nan,
                     "min": values.min(),
                     "median": np.median(values),
                     "max": values.max(),
@@ -342,14 +342,19 @@ def report(curves: pd.DataFrame, out: Path, title: str, intro: str) -> str:
     return page
 
 
-def read_app_runs(sweep_dirs: dict[str, Path], until_iteration: int | None = None) -> pd.DataFrame:
+def read_app_runs(
+    sweep_dirs: dict[str, Path],
+    until_iteration: int | None = None,
+    short: list[str] | None = None,
+) -> pd.DataFrame:
     """The metrics of the app's runs under each learner's directory, as curves: every
     ``metrics.csv`` below it whose path has a ``seed<N>`` folder (a sweep's
     ``<case>/<teacher>/<budget>/seed<N>/…`` or a results folder's ``seed<N>/``).
 
     With ``until_iteration`` the curves stop at that iteration, so that runs of different
     lengths are compared at the same budget; a run that has not reached it is refused, since
-    its last value would pass for a final one."""
+    its last value would pass for a final one, unless ``short`` is a list: then the run is
+    left out and named in it (``learner seed N: K iterations``)."""
     from rmsprl.run_files import METRICS_FILE, read_rows
 
     rows = []
@@ -364,12 +369,18 @@ def read_app_runs(sweep_dirs: dict[str, Path], until_iteration: int | None = Non
             run = read_rows(path)
             if until_iteration is not None:
                 last = max((int(r["iteration"]) for r in run), default=0)
+                if last < until_iteration and short is not None:
+                    short.append(f"{LEARNERS[learner]} seed {seed}: {last} iterations")
+                    continue
                 if last < until_iteration:
                     raise ValueError(
                         f"--until-iteration {until_iteration}: {path} has {last} iterations"
+                        " (--leave-out-short leaves such runs out)"
                     )
                 run = [r for r in run if r["iteration"] <= until_iteration]
             rows += [{"learner": learner, "seed": seed, **r} for r in run]
+        if not any(row["learner"] == learner for row in rows):
+            raise ValueError(f"--runs {root}: no run has reached iteration {until_iteration}")
     return pd.DataFrame(rows)
 
 
@@ -409,6 +420,12 @@ def main(argv: list[str] | None = None) -> None:
         help="with --runs: compare the curves up to iteration N (every run must have reached it)",
     )
     parser.add_argument(
+        "--leave-out-short",
+        action="store_true",
+        help="with --until-iteration: leave out the runs that have not reached it (the page "
+        "names them) instead of refusing them",
+    )
+    parser.add_argument(
         "overrides",
         nargs="*",
         default=[],
@@ -418,12 +435,17 @@ def main(argv: list[str] | None = None) -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     if args.until_iteration is not None and (args.runs is None or args.until_iteration < 1):
         parser.error("--until-iteration: a positive iteration, and only with --runs")
+    if args.leave_out_short and args.until_iteration is None:
+        parser.error("--leave-out-short: only with --until-iteration")
     out = args.out or Path("results") / f"learner_{args.study}"
     record = out / "study.yaml"  # what the curves were made with, and the wall times
     if args.runs is not None:
         dirs = dict(zip(("sb3_sac", "batched_sac"), args.runs, strict=True))
         try:
-            curves = read_app_runs(dirs, args.until_iteration)
+            left_out: list[str] = []
+            curves = read_app_runs(
+                dirs, args.until_iteration, left_out if args.leave_out_short else None
+            )
         except ValueError as err:
             parser.error(str(err))
         out.mkdir(parents=True, exist_ok=True)
@@ -433,6 +455,7 @@ def main(argv: list[str] | None = None) -> None:
             "runs": [str(p) for p in args.runs],
             "made_with": args.made_with,
             "until_iteration": args.until_iteration,
+            "left_out": left_out,
         }
         OmegaConf.save(made, record)
     elif not args.no_run:
@@ -473,6 +496,12 @@ def main(argv: list[str] | None = None) -> None:
             + f". {made.made_with}\n\nRebuild this page: `python -m "
             f"rmsprl.analysis.learner_equivalence --no-run --out {out}`."
         )
+        if made.get("left_out"):
+            intro += (
+                f"\n\n**Left out, short of iteration {until}** (`--leave-out-short`): "
+                + "; ".join(made.left_out)
+                + "."
+            )
         title = str(made.study)
     page = report(curves, out, title, intro)
     if "settings" in made:
