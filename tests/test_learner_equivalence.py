@@ -216,3 +216,12 @@ def test_short_runs_are_left_out_by_name_when_asked(tmp_path, capsys):
     with pytest.raises(SystemExit):  # a learner with no run left
         main([*args, "--until-iteration", "7", "--leave-out-short"])
     assert "no run has reached iteration 7" in capsys.readouterr().err
+
+
+def test_two_runs_of_one_seed_are_refused(tmp_path):
+    write_run(tmp_path / "sb3" / "seed1", 4, 1)
+    write_run(tmp_path / "sb3" / "kept" / "seed1" / "learner=sac", 4, 1)
+    write_run(tmp_path / "group" / "seed1", 4, 1)
+    dirs = {"sb3_sac": tmp_path / "sb3", "batched_sac": tmp_path / "group"}
+    with pytest.raises(ValueError, match=r"two runs of seed 1: .*kept.*seed1.*, .*sb3/seed1"):
+        read_app_runs(dirs)

@@ -364,8 +364,12 @@ def read_app_runs(
         )
         if not paths:
             raise ValueError(f"--runs {root}: no run (seed<N>/…/{METRICS_FILE}) below it")
+        seen: dict[int, Path] = {}
         for path in paths:
             seed = next(s for s in map(_seed_of, reversed(path.parts)) if s)
+            if seed in seen:  # two copies of a seed would count it twice
+                raise ValueError(f"--runs {root}: two runs of seed {seed}: {seen[seed]}, {path}")
+            seen[seed] = path
             run = read_rows(path)
             if until_iteration is not None:
                 last = max((int(r["iteration"]) for r in run), default=0)
