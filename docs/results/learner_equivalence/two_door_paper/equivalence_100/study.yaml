@@ -7,3 +7,4 @@ made_with: 'Runs: `python -m rmsprl case=two_door teacher=rm_sprl budget=paper c
   runner.iterations=200 seed=N learner=sac` (SB3, to 100 or 200), and the seed group
   of `../README.md`; their files in `../sb3_sac/` and `../batched_sac/`.'
 until_iteration: 100
+left_out: []

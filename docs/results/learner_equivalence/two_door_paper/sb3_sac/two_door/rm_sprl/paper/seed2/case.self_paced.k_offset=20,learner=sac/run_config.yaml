@@ -140,7 +140,7 @@ runner:
   _target_: rmsprl.runner.CurriculumRunner
   _partial_: true
   n_step: 16384
-  iterations: 100
+  iterations: 200
   eval_every: 5
   keep_checkpoints: 2
   progress_bar: false

@@ -120,7 +120,7 @@ runner:
   _target_: rmsprl.runner.CurriculumRunner
   _partial_: true
   n_step: ${case.budgets.paper.n_step}
-  iterations: 100
+  iterations: 200
   eval_every: ${case.budgets.paper.eval_every}
   keep_checkpoints: 2
   progress_bar: false

@@ -2,7 +2,7 @@
 - teacher=rm_sprl
 - budget=paper
 - case.self_paced.k_offset=20
-- runner.iterations=100
+- runner.iterations=200
 - seed=2
 - learner=sac
 - runner.progress_bar=false

@@ -102,7 +102,7 @@ hydra:
     - teacher=rm_sprl
     - budget=paper
     - case.self_paced.k_offset=20
-    - runner.iterations=100
+    - runner.iterations=200
     - seed=3
     - learner=sac
     - runner.progress_bar=false

@@ -93,75 +93,53 @@ env:
 teacher:
   _target_: rmsprl.teachers.SelfPacedTeacher
   _partial_: true
-  initial:
-    _target_: rmsprl.distributions.GaussianContextDistribution.from_covariance
-    mean:
-    - 0.0
-    - 0.0
-    covariance:
-    - - 0.25
-      - 0.0
-    - - 0.0
-      - 0.25
-  target:
-    _target_: rmsprl.distributions.GaussianContextDistribution.from_covariance
-    mean:
-    - 2.0
-    - 2.0
-    covariance:
-    - - 1.0
-      - 0.0
-    - - 0.0
-      - 1.0
+  initial: ${case.initial}
+  target: ${case.target}
   estimator: rm
-  epsilon: 0.05
-  zeta: 0.96
-  k_alpha: 10
-  k_offset: 20
-  sigma_lb:
-  - 0.004
-  - 0.004
-  kl_lb: 8000.0
-  gamma: 0.98
+  epsilon: ${case.self_paced.epsilon}
+  zeta: ${case.self_paced.zeta.rm_sprl}
+  k_alpha: ${case.self_paced.k_alpha}
+  k_offset: ${case.self_paced.k_offset}
+  sigma_lb: ${case.self_paced.sigma_lb}
+  kl_lb: ${case.self_paced.kl_lb}
+  gamma: ${case.gamma}
   optimizer:
     method: trust-constr
     options:
       gtol: 0.0001
       xtol: 1.0e-06
       maxiter: 300
-  alpha_performance: clip
-  alpha_discount: false
-  alpha_max: 100000.0
-  alpha_offset: at_k_alpha
-  trust_region_kl: old_new
-  warmup_episodes: keep
+  alpha_performance: ${protocol.self_paced.alpha_performance.rm}
+  alpha_discount: ${protocol.self_paced.alpha_discount}
+  alpha_max: ${protocol.self_paced.alpha_max}
+  alpha_offset: ${protocol.self_paced.alpha_offset}
+  trust_region_kl: ${protocol.self_paced.trust_region_kl}
+  warmup_episodes: ${protocol.self_paced.warmup_episodes}
   importance_weights: truncated
 runner:
   _target_: rmsprl.runner.CurriculumRunner
   _partial_: true
-  n_step: 16384
-  iterations: 100
-  eval_every: 5
+  n_step: ${case.budgets.paper.n_step}
+  iterations: 200
+  eval_every: ${case.budgets.paper.eval_every}
   keep_checkpoints: 2
   progress_bar: false
 learner:
   _target_: stable_baselines3.SAC
   _partial_: true
   _convert_: all
-  gamma: 0.98
-  learning_rate: 0.0003
-  buffer_size: 150000
-  batch_size: 64
-  learning_starts: 500
-  train_freq: 5
+  gamma: ${case.gamma}
+  learning_rate: ${case.sac.learning_rate}
+  buffer_size: ${case.sac.buffer_size}
+  batch_size: ${case.sac.batch_size}
+  learning_starts: ${case.sac.learning_starts}
+  train_freq: ${case.sac.train_freq}
   ent_coef: auto
   policy_kwargs:
-    net_arch:
-    - 64
-    - 64
+    net_arch: ${case.sac.net_arch}
     activation_fn:
       _target_: hydra.utils.get_class
-      path: torch.nn.Tanh
+      path: ${case.sac.activation_fn}
   policy: MlpPolicy
   device: cpu
   verbose: 0
@@ -169,11 +147,11 @@ mapping:
   _target_: rmsprl.reward_machines.derive.expert_mapping
   _partial_: true
   _convert_: all
-  entries: null
+  entries: ${case.mapping}
 evaluation:
   _target_: rmsprl.evaluation.Evaluator
   _partial_: true
-  episodes: 100
+  episodes: ${case.eval_episodes}
   seed: 0
   deterministic: false
 protocol:

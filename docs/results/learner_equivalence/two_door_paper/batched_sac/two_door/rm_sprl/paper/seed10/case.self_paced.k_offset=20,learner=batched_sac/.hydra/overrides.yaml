@@ -1,0 +1,8 @@
+- case=two_door
+- teacher=rm_sprl
+- budget=paper
+- case.self_paced.k_offset=20
+- runner.iterations=200
+- seed=10
+- learner=batched_sac
+- runner.progress_bar=False
