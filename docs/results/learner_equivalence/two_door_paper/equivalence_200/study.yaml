@@ -9,8 +9,3 @@ made_with: 'Runs: `python -m rmsprl case=two_door teacher=rm_sprl budget=paper c
 until_iteration: 200
 left_out:
 - 'SB3 SAC (one seed at a time) seed 1: 117 iterations'
-- 'seed-batched SAC (group) seed 10: 133 iterations'
-- 'seed-batched SAC (group) seed 6: 133 iterations'
-- 'seed-batched SAC (group) seed 7: 133 iterations'
-- 'seed-batched SAC (group) seed 8: 133 iterations'
-- 'seed-batched SAC (group) seed 9: 133 iterations'
