@@ -8,4 +8,4 @@ made_with: 'Runs: `python -m rmsprl case=two_door teacher=rm_sprl budget=paper c
   their files in `../sb3_sac/` and `../batched_sac/`.'
 until_iteration: 200
 left_out:
-- 'SB3 SAC (one seed at a time) seed 1: 117 iterations'
+- 'SB3 SAC (one seed at a time) seed 1: 140 iterations'
