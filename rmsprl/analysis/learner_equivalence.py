@@ -209,6 +209,14 @@ def summarise(curves: pd.DataFrame, metric: str) -> tuple[pd.DataFrame, pd.DataF
 
 
 MILESTONES = (0.5, 0.9)  # evaluation success levels whose first crossing is timed
+COLORS = {"sb3_sac": "tab:blue", "batched_sac": "tab:orange"}
+
+
+def _time_axis(curves: pd.DataFrame) -> str:
+    """The column take-offs are timed in: iterations where the curves have them, else env steps."""
+    return (
+        "iteration" if "iteration" in curves and curves["iteration"].notna().all() else "env_steps"
+    )
 
 
 def milestones(curves: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -220,7 +228,7 @@ def milestones(curves: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
     Success on a sparse task is close to all or nothing per seed, so the time it takes off is
     what the learners differ in, not its level at the end; a Welch test of final success sees
     a handful of 0s and 1s. Times are iterations where the curves have them, else env steps."""
-    x = "iteration" if "iteration" in curves and curves["iteration"].notna().all() else "env_steps"
+    x = _time_axis(curves)
     evaluated = curves.dropna(subset=["eval_success"])
     per_seed = []
     for (learner, seed), run in evaluated.groupby(["learner", "seed"]):
@@ -257,14 +265,13 @@ def milestones(curves: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
 
 def plot_metric(curves: pd.DataFrame, metric: str, ax: Any) -> Any:
     """Per learner the mean of ``metric`` over seeds and its 95 % t-interval, on ``ax``."""
-    colors = {"sb3_sac": "tab:blue", "batched_sac": "tab:orange"}
     for name, label in LEARNERS.items():
         table = curves[curves.learner == name].dropna(subset=[metric]).groupby("env_steps")
         mean, std, n = table[metric].mean(), table[metric].std(ddof=1), table[metric].count()
         half = scipy_stats.t.ppf(0.975, np.maximum(n - 1, 1)) * std / np.sqrt(n)
         lower, upper = BOUNDS.get(metric, (None, None))  # an interval stays where values can be
         low, high = (mean - half).clip(lower, upper), (mean + half).clip(lower, upper)
-        style = LineStyle(label=f"{label}, n={int(n.max())}", color=colors[name], linestyle="-")
+        style = LineStyle(label=f"{label}, n={int(n.max())}", color=COLORS[name], linestyle="-")
         plot_band(mean.index, mean, low, high, style, ax=ax)
     ax.set_xlabel("env steps per seed")
     ax.set_ylabel(METRICS[metric])
@@ -276,15 +283,14 @@ def plot_reached(curves: pd.DataFrame, ax: Any) -> Any:
     """Per learner and level the share of seeds whose evaluation success has reached the level
     by each evaluation (a step curve, 0 to 1), on ``ax``: when the learners take off."""
     seeds, _ = milestones(curves)
-    x = "iteration" if "iteration at 50%" in seeds else "env_steps"
+    x = _time_axis(curves)
     grid = np.sort(curves.dropna(subset=["eval_success"])[x].unique())
-    colors = {"sb3_sac": "tab:blue", "batched_sac": "tab:orange"}
     for name, label in LEARNERS.items():
         mine = seeds[seeds.learner == name]
         for level, style in zip(MILESTONES, ("--", "-"), strict=True):
             times = mine[f"{x} at {level:.0%}"].to_numpy()
             share = [(times <= g).mean() for g in grid]  # NaN (never) is never <= g
-            ax.step(grid, share, where="post", color=colors[name], linestyle=style,
+            ax.step(grid, share, where="post", color=COLORS[name], linestyle=style,
                     label=f"{label}: {level:.0%}, n={len(times)}")  # fmt: skip
     ax.set_xlabel(x.replace("_", " "))
     ax.set_ylabel("share of seeds that reached the level")
