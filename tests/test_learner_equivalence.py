@@ -8,6 +8,7 @@ from rmsprl.analysis import stats
 from rmsprl.analysis.learner_equivalence import (
     main,
     milestones,
+    per_run_evaluations,
     plot_reached,
     read_app_runs,
     summarise,
@@ -191,6 +192,22 @@ def test_the_report_page_has_the_milestones_when_there_is_success(tmp_path):
     page = (out / "README.md").read_text()
     assert "## when evaluation success first reached 50 % and 90 %" in page
     assert "| 50% | seed-batched SAC (group) | 2 | 1 | inf | 6 |" in page
+    assert "## evaluation success (and return) per run" in page
+
+
+def test_the_per_run_table_spaces_its_rows_to_the_last_evaluation_and_marks_short_runs():
+    rows = [
+        {"learner": learner, "seed": seed, "iteration": i, "env_steps": 10 * i,
+         "eval_success": 0.25 * (i == 40), "eval_return": 0.5 + i / 100}
+        for learner, seeds in (("sb3_sac", (1,)), ("batched_sac", (1, 2)))
+        for seed in seeds
+        for i in range(5, 45 if (learner, seed) != ("batched_sac", 2) else 25, 5)
+    ]  # fmt: skip
+    table = per_run_evaluations(pd.DataFrame(rows), rows=4)
+    assert list(table.columns) == ["iteration", "SB3 1", "group 1", "group 2"]
+    assert table["iteration"].tolist() == [10, 20, 30, 40]  # every 2nd of 8, ending at 40
+    assert table["group 1"].tolist() == ["0% (0.60)", "0% (0.70)", "0% (0.80)", "25% (0.90)"]
+    assert table["group 2"].tolist() == ["0% (0.60)", "0% (0.70)", "—", "—"]
 
 
 def test_short_runs_are_left_out_by_name_when_asked(tmp_path, capsys):

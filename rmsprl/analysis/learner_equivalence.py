@@ -12,7 +12,8 @@ per learner) and ``README.md``: per learner the final return and the normalised 
 return curve (mean, std, min/median/max over seeds) and Welch's test of the two learners on each.
 Where the curves have evaluation success, the page also times each seed's take-off (the first
 evaluation at 50 % and at 90 %) and tests how often (Fisher) and how soon (Mann–Whitney) the two
-learners' seeds got there, and the figure has a panel of the share of seeds that had.
+learners' seeds got there, and the figure has a panel of the share of seeds that had; a table
+shows every run's success and return at a few evaluations.
 ``--no-run`` rebuilds the figure and the page from an existing ``curves.csv``.
 """
 
@@ -263,6 +264,35 @@ def milestones(curves: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
     return seeds, pd.DataFrame(rows)
 
 
+SHORT_NAMES = {"sb3_sac": "SB3", "batched_sac": "group"}
+
+
+def per_run_evaluations(curves: pd.DataFrame, rows: int = 8) -> pd.DataFrame:
+    """Every run's evaluation success (and return) at about ``rows`` evaluations, evenly spaced
+    and ending at the last one: one column per learner and seed (``—``: not evaluated there,
+    a run that has not got so far)."""
+    x = _time_axis(curves)
+    evaluated = curves.dropna(subset=["eval_success"])
+    times = np.sort(evaluated[x].unique())
+    every = -(-len(times) // rows)
+    shown = times[::-1][::every][::-1]
+    table = pd.DataFrame({x.replace("_", " "): shown})
+    for name in LEARNERS:
+        for seed, run in evaluated[evaluated.learner == name].groupby("seed"):
+            at = run.set_index(x)
+            cells = []
+            for t in shown:
+                if t not in at.index:
+                    cells.append("—")
+                    continue
+                cell = f"{at.at[t, 'eval_success']:.0%}"
+                if "eval_return" in at and np.isfinite(at.at[t, "eval_return"]):
+                    cell += f" ({at.at[t, 'eval_return']:.2f})"
+                cells.append(cell)
+            table[f"{SHORT_NAMES[name]} {seed}"] = cells
+    return table
+
+
 def plot_metric(curves: pd.DataFrame, metric: str, ax: Any) -> Any:
     """Per learner the mean of ``metric`` over seeds and its 95 % t-interval, on ``ax``."""
     for name, label in LEARNERS.items():
@@ -343,6 +373,11 @@ def report(curves: pd.DataFrame, out: Path, title: str, intro: str) -> str:
             "seeds reached it as often, Mann–Whitney's U test (two-sided, exact permutations) "
             "whether they reached it as soon.\n\nPer seed (empty: never):\n\n"
             + markdown_table(seeds)
+            + "\n"
+        )
+        page += (
+            "\n## evaluation success (and return) per run\n\n"
+            + markdown_table(per_run_evaluations(curves))
             + "\n"
         )
     return page
