@@ -221,6 +221,14 @@ def saved_config(run_dir: Path) -> dict[str, Any] | None:
     return None
 
 
+def saved_learner(run_dir: Path) -> str | None:
+    """What trained the run: its saved config's ``learner._target_`` (for example
+    ``stable_baselines3.SAC`` or ``rmsprl.batched_sac.from_policy_kwargs``); None if unrecorded."""
+    learner = (saved_config(run_dir) or {}).get("learner")
+    target = learner.get("_target_") if isinstance(learner, dict) else None
+    return target if isinstance(target, str) else None
+
+
 def expected_iterations(run_dir: Path) -> int | None:
     """The run's ``runner.iterations``, from its saved config."""
     try:

@@ -54,6 +54,7 @@ from rmsprl.analysis.stats import (
     welch_tests,
 )
 from rmsprl.provenance import git_commit
+from rmsprl.run_files import saved_learner
 
 log = logging.getLogger(__name__)
 
@@ -540,6 +541,13 @@ def _run_commits(runs: Sequence[Run]) -> str:
     return text + (f" ({unrecorded} without a record)" if unrecorded else "")
 
 
+def _run_learners(runs: Sequence[Run]) -> str:
+    """What trained the runs (their configs' ``learner._target_``), with how many runs each."""
+    learners = pd.Series([saved_learner(r.path) or "not recorded" for r in runs])
+    counts = learners.value_counts(sort=False)
+    return "Learner: " + ", ".join(f"`{name}` ({n} runs)" for name, n in counts.items())
+
+
 def experiment_runs(
     exp: Experiment,
     budget: str,
@@ -591,7 +599,8 @@ def make_products(
     finished = [r for r in every if r.finished]
     lines = [
         f"Budget `{budget}`, seeds {', '.join(map(str, seeds))}; "
-        f"{len(finished)} of {len(every)} runs finished. {_run_commits(finished)}; this "
+        f"{len(finished)} of {len(every)} runs finished. {_run_commits(finished)}. "
+        f"{_run_learners(finished)}; this "
         f"section made {dt.date.today()} at commit `{git_commit()}`"
         + (f"; overrides `{' '.join(overrides)}`" if overrides else "")
         + ".\n",
