@@ -7,5 +7,4 @@ made_with: 'Runs: `python -m rmsprl case=two_door teacher=rm_sprl budget=paper c
   runner.iterations=200 seed=N learner=sac` (SB3) and the seed group of `../README.md`;
   their files in `../sb3_sac/` and `../batched_sac/`.'
 until_iteration: 200
-left_out:
-- 'SB3 SAC (one seed at a time) seed 1: 140 iterations'
+left_out: []
