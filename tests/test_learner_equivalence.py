@@ -179,6 +179,14 @@ def test_reach_time_and_count_tests():
     assert np.isnan(stats.reached_count_test([], [1.0]))
 
 
+def test_the_power_of_the_count_test_grows_with_seeds_and_stays_at_alpha_without_a_difference():
+    assert stats.reached_count_power(0.3, 0.3, 40) <= 0.05  # Fisher's test is conservative
+    few, many = stats.reached_count_power(0.4, 0.2, 10), stats.reached_count_power(0.4, 0.2, 80)
+    assert few < 0.15 < 0.6 < many < 0.9
+    assert stats.reached_count_power(0.9, 0.1, 10) > 0.95
+    assert stats.reached_count_power(0.4, 0.2, 10) == few  # seeded: the same every time
+
+
 def test_the_report_page_has_the_milestones_when_there_is_success(tmp_path):
     for root, takeoff in (("sb3", (4, 6)), ("group", (6, 99))):
         for seed, at in enumerate(takeoff, start=1):

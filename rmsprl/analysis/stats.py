@@ -211,4 +211,20 @@ def reached_count_test(a: ArrayLike, b: ArrayLike) -> float:
     return float(scipy_stats.fisher_exact(table).pvalue)
 
 
+def reached_count_power(
+    rate_a: float, rate_b: float, seeds: int, draws: int = 2000, seed: int = 0, alpha: float = 0.05
+) -> float:
+    """How often :func:`reached_count_test` finds a difference (p < ``alpha``) between two
+    learners whose seeds reach a level with probabilities ``rate_a`` and ``rate_b``, ``seeds``
+    each: simulated over ``draws`` pairs of binomial counts. What a study of an all-or-nothing
+    outcome can see at its number of seeds."""
+    rng = np.random.default_rng(seed)
+    hits_a, hits_b = rng.binomial(seeds, rate_a, draws), rng.binomial(seeds, rate_b, draws)
+    p = [
+        scipy_stats.fisher_exact([[a, b], [seeds - a, seeds - b]]).pvalue
+        for a, b in zip(hits_a, hits_b, strict=True)
+    ]
+    return float(np.mean(np.asarray(p) < alpha))
+
+
 EXACT_SPLITS = 20_000  # 5 seeds against 10 is 3003 splits, 10 against 10 is 184 756
