@@ -94,6 +94,22 @@ def test_quantiles_finals_and_welch_use_finished_runs_only(tmp_path):
     assert results["rm_sprl"].note == "reference"
     same = welch_tests({"rm_sprl": [0.0, 0.0], "x": [0.0, 0.0], "y": [1.0]}, "rm_sprl")
     assert [r.note for r in same] == ["reference", "equal", "fewer than 2 seeds"]
+    no_reference = welch_tests({"x": [0.1, 0.2], "y": [0.3]}, "rm_sprl")
+    assert [r.note for r in no_reference] == ["fewer than 2 seeds of the reference"] * 2
+
+
+def test_a_report_without_finished_self_paced_runs_says_so(tmp_path):
+    """Figure 2 while only its baselines have finished: the curricula section says which
+    methods are missing, over a CSV with the columns and no rows."""
+    for seed in (1, 2):
+        rows = curve_rows([None, 0.5 * seed], [None, 1.0 + seed])
+        write_run(tmp_path, "two_door", "default", seed, [r | {"kl_to_target": 0.0} for r in rows])
+    section = make_products("fig2", "quick", [1, 2], tmp_path, tmp_path / "out")
+    assert "No run of SPDL, Intermediate SPRL, RM-guided SPRL" in section
+    curricula = pd.read_csv(tmp_path / "out" / "fig2_curricula.csv")
+    assert curricula.empty and "final KL to target (median)" in curricula.columns
+    welch = pd.read_csv(tmp_path / "out" / "fig2_welch.csv")
+    assert set(welch.note) == {"fewer than 2 seeds of the reference"}
 
 
 def test_tables_4_and_5_list_every_seed(tmp_path):

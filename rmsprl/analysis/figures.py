@@ -436,7 +436,20 @@ def curriculum_summary(exp: Experiment, name: str, runs: dict[str, list[Run]], o
                 else 0,
             }
         )
-    table = _write_table(pd.DataFrame(rows), out / f"{name}_curricula.csv")
+    columns = [
+        "method",
+        "seeds",
+        f"reached KL ≤ {REACHED_KL:g} (seeds)",
+        "at iteration (median)",
+        "final KL to target (median)",
+        "final mean (median)",
+        "final std (median)",
+        "failed updates (all seeds)",
+    ]
+    table = _write_table(pd.DataFrame(rows, columns=columns), out / f"{name}_curricula.csv")
+    if not rows:
+        names = ", ".join(_label(t) for t in exp.curriculum_teachers or exp.teachers)
+        table = f"No run of {names} has finished yet.\n"
     return section("The curricula", table, 4)
 
 

@@ -78,10 +78,13 @@ def welch_test(reference: ArrayLike, values: ArrayLike) -> tuple[float, float, s
     """Welch's t-test (unequal variances) of ``reference`` against ``values``: (t, p, note).
 
     Where the test is undefined, t and p are NaN and the note says why: fewer than 2 values on
-    a side, or both sides constant (``equal`` or ``both constant, different values``).
+    a side (the reference's side named first), or both sides constant (``equal`` or
+    ``both constant, different values``).
     """
     ref, v = np.asarray(reference, dtype=float), np.asarray(values, dtype=float)
-    if len(v) < 2 or len(ref) < 2:
+    if len(ref) < 2:
+        return math.nan, math.nan, "fewer than 2 seeds of the reference"
+    if len(v) < 2:
         return math.nan, math.nan, "fewer than 2 seeds"
     if np.ptp(v) == 0 and np.ptp(ref) == 0:
         return math.nan, math.nan, "equal" if v[0] == ref[0] else "both constant, different values"
