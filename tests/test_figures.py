@@ -17,7 +17,7 @@ from scipy import stats as scipy_stats
 from rmsprl import CONF_DIR
 from rmsprl.analysis import figures, plots, stats
 from rmsprl.analysis.figures import EXPERIMENTS, Experiment, main, make_products
-from rmsprl.analysis.launch import run_command
+from rmsprl.analysis.launch import launch_runs, run_command
 from rmsprl.analysis.runs import find_runs, run_target, seed_quantiles
 from rmsprl.analysis.stats import welch_tests
 from rmsprl.run_files import FINISHED, INCOMPLETE, run_directory, write_marker
@@ -306,6 +306,22 @@ def test_the_run_command_is_one_multirun_of_rmsprl(tmp_path):
         "a=1",
         "hydra.x=y",
     ]
+
+
+def test_started_teachers_are_launched_before_new_ones(tmp_path, monkeypatch):
+    """A session that goes on from a stopped one resumes its started runs first: here
+    rm_sprl (one seed stopped half-way) before default (never started), whatever the order
+    of ``teachers``; finished teachers are not launched at all."""
+    write_run(tmp_path, "two_door", "rm_sprl", 1, curve_rows([None], [None]), iterations=2)
+    for seed in (1, 2):
+        write_run(tmp_path, "two_door", "spdl", seed, curve_rows([0.5, 0.5], [1.0, 1.0]))
+    launched = []
+    monkeypatch.setattr(
+        "rmsprl.analysis.launch.subprocess.run", lambda command, check: launched.append(command)
+    )
+    launch_runs(["two_door"], ["default", "spdl", "rm_sprl"], "quick", [1, 2], tmp_path)
+    (command,) = launched
+    assert "teacher=rm_sprl,default" in command
 
 
 def test_interquartile_mean_bootstrap_and_time_to_a_level():

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from rmsprl.analysis.runs import find_runs
+from rmsprl.run_files import MISSING
 
 log = logging.getLogger(__name__)
 
@@ -53,14 +54,22 @@ def launch_runs(
     overrides: Sequence[str] = (),
     hydra_args: Sequence[str] = (),
 ) -> None:
-    """Run every unfinished (case, teacher, seed): one multirun per case, of the teachers (in
-    ``teachers`` order) that have an unfinished seed; a case whose runs all finished is skipped."""
+    """Run every unfinished (case, teacher, seed): one multirun per case, of the teachers that
+    have an unfinished seed; a case whose runs all finished is skipped.
+
+    Teachers with a started run go first (they resume from their checkpoints), then the others,
+    each part in ``teachers`` order: a launcher that runs a few jobs at a time (seed groups,
+    joblib) finishes what a stopped session had started before it starts anything new."""
     for case in cases:
         todo = find_runs(runs_root, case, teachers, budget, seeds, overrides)
         if all(r.finished for r in todo):
             log.info("%s: all %d runs finished, reusing them", case, len(todo))
             continue
-        pending = sorted({r.teacher for r in todo if not r.finished}, key=list(teachers).index)
+        started = {r.teacher for r in todo if not r.finished and r.status != MISSING}
+        pending = sorted(
+            {r.teacher for r in todo if not r.finished},
+            key=lambda t: (t not in started, list(teachers).index(t)),
+        )
         command = run_command(case, pending, seeds, budget, runs_root, overrides, hydra_args)
         log.info(
             "%s: %d of %d runs to do: %s",
