@@ -413,29 +413,7 @@ def _medians(last: pd.DataFrame, prefix: str) -> str:
 def curriculum_summary(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
     """Per method: when the curricula reached the target, and where they ended (seed medians)."""
     (case,) = exp.cases
-    rows = []
-    for teacher in exp.curriculum_teachers or exp.teachers:
-        done = [r for r in runs[case] if r.teacher == teacher and r.finished]
-        if not done:
-            continue
-        reached = [
-            first_at_or_below(r.metrics.iteration, r.metrics.kl_to_target, REACHED_KL) for r in done
-        ]
-        last = pd.DataFrame([r.metrics.iloc[-1] for r in done])
-        rows.append(
-            {
-                "method": _label(teacher),
-                "seeds": len(done),
-                f"reached KL ≤ {REACHED_KL:g} (seeds)": int(np.isfinite(reached).sum()),
-                "at iteration (median)": nan_median(reached),
-                "final KL to target (median)": float(last.kl_to_target.median()),
-                "final mean (median)": _medians(last, "teacher_mean_"),
-                "final std (median)": _medians(last, "teacher_std_"),
-                "failed updates (all seeds)": int(last.failed_updates.fillna(0).sum())
-                if "failed_updates" in last
-                else 0,
-            }
-        )
+    teachers = exp.curriculum_teachers or exp.teachers
     columns = [
         "method",
         "seeds",
@@ -446,10 +424,31 @@ def curriculum_summary(exp: Experiment, name: str, runs: dict[str, list[Run]], o
         "final std (median)",
         "failed updates (all seeds)",
     ]
+    rows = []
+    for teacher in teachers:
+        done = [r for r in runs[case] if r.teacher == teacher and r.finished]
+        if not done:
+            continue
+        reached = [
+            first_at_or_below(r.metrics.iteration, r.metrics.kl_to_target, REACHED_KL) for r in done
+        ]
+        last = pd.DataFrame([r.metrics.iloc[-1] for r in done])
+        failed = int(last.failed_updates.fillna(0).sum()) if "failed_updates" in last else 0
+        rows.append(
+            [
+                _label(teacher),
+                len(done),
+                int(np.isfinite(reached).sum()),
+                nan_median(reached),
+                float(last.kl_to_target.median()),
+                _medians(last, "teacher_mean_"),
+                _medians(last, "teacher_std_"),
+                failed,
+            ]
+        )
     table = _write_table(pd.DataFrame(rows, columns=columns), out / f"{name}_curricula.csv")
     if not rows:
-        names = ", ".join(_label(t) for t in exp.curriculum_teachers or exp.teachers)
-        table = f"No run of {names} has finished yet.\n"
+        table = f"No run of {', '.join(_label(t) for t in teachers)} has finished yet.\n"
     return section("The curricula", table, 4)
 
 

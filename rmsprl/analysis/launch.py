@@ -65,16 +65,16 @@ def launch_runs(
         if all(r.finished for r in todo):
             log.info("%s: all %d runs finished, reusing them", case, len(todo))
             continue
-        started = {r.teacher for r in todo if not r.finished and r.status != MISSING}
+        unfinished = [r for r in todo if not r.finished]
+        started = {r.teacher for r in unfinished if r.status != MISSING}
         pending = sorted(
-            {r.teacher for r in todo if not r.finished},
-            key=lambda t: (t not in started, list(teachers).index(t)),
+            {r.teacher for r in unfinished}, key=lambda t: (t not in started, teachers.index(t))
         )
         command = run_command(case, pending, seeds, budget, runs_root, overrides, hydra_args)
         log.info(
             "%s: %d of %d runs to do: %s",
             case,
-            sum(not r.finished for r in todo),
+            len(unfinished),
             len(todo),
             " ".join(command[2:]),
         )
