@@ -6,7 +6,7 @@ hydra:
     subdir: ${rmsprl_run_path:${hydra:runtime.choices.case},${hydra:runtime.choices.teacher},${hydra:runtime.choices.budget},${seed},${hydra.job.override_dirname}}
   launcher:
     _target_: hydra_plugins.rmsprl_seed_groups.seed_groups_launcher.SeedGroupsLauncher
-    n_jobs: 1
+    n_jobs: 2
     max_seeds: 10
   sweeper:
     _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
@@ -100,7 +100,7 @@ hydra:
     hydra:
     - hydra.sweep.dir=outputs
     - hydra/launcher=seed_groups
-    - hydra.launcher.n_jobs=1
+    - hydra.launcher.n_jobs=2
     - hydra.mode=MULTIRUN
     task:
     - case=two_door
@@ -113,8 +113,8 @@ hydra:
     name: rmsprl
     chdir: false
     override_dirname: learner=batched_sac
-    id: rmsprl_4
-    num: 4
+    id: rmsprl_9
+    num: 9
     config_name: config
     env_set: {}
     env_copy: []

@@ -1,0 +1,6 @@
+- case=two_door
+- teacher=goal_gan
+- seed=3
+- budget=paper
+- runner.progress_bar=False
+- learner=batched_sac
