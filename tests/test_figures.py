@@ -390,3 +390,28 @@ def test_figure2_milestones_intervals_and_the_paper(tmp_path, seeds, other_reach
     assert verdict in text
     curricula = pd.read_csv(out / "fig2_curricula.csv")  # the self-paced methods only
     assert set(curricula.method) == {figures.METHODS[t] for t in exp.curriculum_teachers}
+
+
+@pytest.mark.parametrize(
+    ("alp_gmm_best", "verdict"),
+    [
+        (0.4, "**Agrees**: no seed of theirs reached 50% success."),
+        (0.6, "**Disagrees**: 50% success was reached by ALP-GMM in 1 of 2 seeds."),
+    ],
+)
+def test_figure2_checks_the_methods_the_paper_says_never_succeed(tmp_path, alp_gmm_best, verdict):
+    """The supplement says GoalGAN and ALP-GMM never accomplish the task: the report names
+    the highest evaluation success each reached, and disagrees once a seed reaches 50 %."""
+    for teacher in ("rm_sprl", "goal_gan", "alp_gmm"):
+        for seed in (1, 2):
+            s = [0.0, 0.1, 0.0, 0.2]
+            if teacher == "rm_sprl":
+                s = [0.0, 0.5, 1.0, 1.0]
+            elif teacher == "alp_gmm" and seed == 2:
+                s = [0.0, alp_gmm_best, 0.1, 0.0]
+            rows = [{**row, "kl_to_target": 1.0} for row in curve_rows(s, s)]
+            write_run(tmp_path, "two_door", teacher, seed, rows)
+    text = make_products("fig2", "quick", [1, 2], tmp_path, tmp_path / "out")
+    assert "GoalGAN and ALP-GMM fail to accomplish the task" in text
+    highest = f"seed: GoalGAN 20% (2 seeds), ALP-GMM {alp_gmm_best:.0%} (2 seeds)."
+    assert highest in text and verdict in text

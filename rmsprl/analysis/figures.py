@@ -366,7 +366,41 @@ def beside_the_paper(exp: Experiment, name: str, runs: dict[str, list[Run]], out
             + "\n"
         )
         lines.append(_verdict(claim.fastest, reached) + "\n")
+    if claim.never_succeed:
+        lines.append(f"The paper: {claim.never_succeed_claim}.\n")
+        lines.append(_never_succeed_verdict(claim.never_succeed, runs[case]) + "\n")
     return section("Beside the paper", "\n".join(lines), 4)
+
+
+def _never_succeed_verdict(teachers: Sequence[str], runs: Sequence[Run]) -> str:
+    """Whether the methods the paper says never accomplish the task stayed below the first
+    milestone (50 % success) at every evaluation of every finished seed, with the highest
+    evaluation success each reached."""
+    level = MILESTONES[0]
+    best, crossed, missing = [], [], []
+    for teacher in teachers:
+        done = _finished(runs, teacher)
+        if not done:
+            missing.append(_label(teacher))
+            continue
+        highest = max(float(r.metrics.eval_success.max()) for r in done)
+        best.append(f"{_label(teacher)} {highest:.0%} ({len(done)} seeds)")
+        k = sum(bool(np.isfinite(_reached(r, level))) for r in done)
+        if k:
+            crossed.append(f"{_label(teacher)} in {k} of {len(done)} seeds")
+    if not best:
+        return f"**Not answered**: no finished run of {', '.join(missing)}."
+    text = (
+        "This reproduction, the highest evaluation success over every evaluation of every "
+        f"seed: {', '.join(best)}. "
+    )
+    if crossed:
+        text += f"**Disagrees**: {level:.0%} success was reached by {', '.join(crossed)}."
+    else:
+        text += f"**Agrees**: no seed of theirs reached {level:.0%} success."
+    if missing:
+        text += f" Not answered for {', '.join(missing)}: no finished run."
+    return text
 
 
 def _verdict(fastest: str, reached: dict[str, np.ndarray]) -> str:

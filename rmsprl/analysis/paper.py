@@ -29,6 +29,8 @@ class PaperClaim:
     source: str
     fastest: str  # the teacher the paper says reaches high success first
     reference: tuple[ReferenceCurve, ...] = ()
+    never_succeed: tuple[str, ...] = ()  # the teachers the paper says never accomplish the task
+    never_succeed_claim: str = ""  # what the paper says of them, and where
 
 
 _PUBLISHED_SETTINGS = (
@@ -56,6 +58,11 @@ CLAIMS = {
                 _PUBLISHED_SETTINGS,
                 ((60, 0.0), (100, 0.33), (120, 0.93), (130, 1.0), (140, 0.97)),
             ),
+        ),
+        never_succeed=("goal_gan", "alp_gmm"),
+        never_succeed_claim=(
+            "GoalGAN and ALP-GMM fail to accomplish the task in every experiment, with every "
+            "combination of their grid searches' values (the supplement, B.1, before its Table 3)"
         ),
     ),
 }
