@@ -113,8 +113,8 @@ hydra:
     name: rmsprl
     chdir: false
     override_dirname: learner=batched_sac
-    id: rmsprl_14
-    num: 14
+    id: rmsprl_9
+    num: 9
     config_name: config
     env_set: {}
     env_copy: []
