@@ -1,0 +1,6 @@
+- case=two_door
+- teacher=intermediate_sprl
+- seed=3
+- budget=paper
+- runner.progress_bar=False
+- learner=batched_sac

@@ -1,0 +1,6 @@
+- case=two_door
+- teacher=intermediate_sprl
+- seed=5
+- budget=paper
+- runner.progress_bar=False
+- learner=batched_sac

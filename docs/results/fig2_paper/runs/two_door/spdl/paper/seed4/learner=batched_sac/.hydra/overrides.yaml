@@ -1,0 +1,6 @@
+- case=two_door
+- teacher=spdl
+- seed=4
+- budget=paper
+- runner.progress_bar=False
+- learner=batched_sac
