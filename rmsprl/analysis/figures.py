@@ -383,9 +383,9 @@ def _never_succeed_verdict(teachers: Sequence[str], runs: Sequence[Run]) -> str:
         if not done:
             missing.append(_label(teacher))
             continue
-        highest = max(float(r.metrics.eval_success.max()) for r in done)
-        best.append(f"{_label(teacher)} {highest:.0%} ({len(done)} seeds)")
-        k = sum(bool(np.isfinite(_reached(r, level))) for r in done)
+        highs = [float(r.metrics.eval_success.max()) for r in done]
+        best.append(f"{_label(teacher)} {max(highs):.0%} ({len(done)} seeds)")
+        k = sum(h >= level for h in highs)
         if k:
             crossed.append(f"{_label(teacher)} in {k} of {len(done)} seeds")
     if not best:
