@@ -113,8 +113,8 @@ hydra:
     name: rmsprl
     chdir: false
     override_dirname: learner=batched_sac
-    id: rmsprl_15
-    num: 15
+    id: rmsprl_5
+    num: 5
     config_name: config
     env_set: {}
     env_copy: []

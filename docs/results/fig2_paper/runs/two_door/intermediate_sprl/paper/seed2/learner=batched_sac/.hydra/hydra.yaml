@@ -113,8 +113,8 @@ hydra:
     name: rmsprl
     chdir: false
     override_dirname: learner=batched_sac
-    id: rmsprl_16
-    num: 16
+    id: rmsprl_6
+    num: 6
     config_name: config
     env_set: {}
     env_copy: []

@@ -113,8 +113,8 @@ hydra:
     name: rmsprl
     chdir: false
     override_dirname: learner=batched_sac
-    id: rmsprl_17
-    num: 17
+    id: rmsprl_7
+    num: 7
     config_name: config
     env_set: {}
     env_copy: []

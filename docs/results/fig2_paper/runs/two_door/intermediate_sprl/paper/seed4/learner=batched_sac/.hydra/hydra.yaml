@@ -113,8 +113,8 @@ hydra:
     name: rmsprl
     chdir: false
     override_dirname: learner=batched_sac
-    id: rmsprl_18
-    num: 18
+    id: rmsprl_8
+    num: 8
     config_name: config
     env_set: {}
     env_copy: []

@@ -113,8 +113,8 @@ hydra:
     name: rmsprl
     chdir: false
     override_dirname: learner=batched_sac
-    id: rmsprl_19
-    num: 19
+    id: rmsprl_9
+    num: 9
     config_name: config
     env_set: {}
     env_copy: []

@@ -113,8 +113,8 @@ hydra:
     name: rmsprl
     chdir: false
     override_dirname: learner=batched_sac
-    id: rmsprl_10
-    num: 10
+    id: rmsprl_0
+    num: 0
     config_name: config
     env_set: {}
     env_copy: []

@@ -113,8 +113,8 @@ hydra:
     name: rmsprl
     chdir: false
     override_dirname: learner=batched_sac
-    id: rmsprl_11
-    num: 11
+    id: rmsprl_1
+    num: 1
     config_name: config
     env_set: {}
     env_copy: []

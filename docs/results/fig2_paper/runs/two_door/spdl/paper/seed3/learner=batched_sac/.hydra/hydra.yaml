@@ -113,8 +113,8 @@ hydra:
     name: rmsprl
     chdir: false
     override_dirname: learner=batched_sac
-    id: rmsprl_12
-    num: 12
+    id: rmsprl_2
+    num: 2
     config_name: config
     env_set: {}
     env_copy: []

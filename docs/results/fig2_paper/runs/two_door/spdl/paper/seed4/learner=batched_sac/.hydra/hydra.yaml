@@ -113,8 +113,8 @@ hydra:
     name: rmsprl
     chdir: false
     override_dirname: learner=batched_sac
-    id: rmsprl_13
-    num: 13
+    id: rmsprl_3
+    num: 3
     config_name: config
     env_set: {}
     env_copy: []

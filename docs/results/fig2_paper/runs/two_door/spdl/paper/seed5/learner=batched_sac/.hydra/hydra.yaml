@@ -113,8 +113,8 @@ hydra:
     name: rmsprl
     chdir: false
     override_dirname: learner=batched_sac
-    id: rmsprl_14
-    num: 14
+    id: rmsprl_4
+    num: 4
     config_name: config
     env_set: {}
     env_copy: []
