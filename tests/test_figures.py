@@ -355,7 +355,7 @@ def success_rows(reach: int | None, iterations: int = 6) -> list[dict]:
     [
         (4, 4, "**Agrees**: RM-guided SPRL is first (median iteration 2)"),
         (3, 4, "**Agrees on the medians only**"),  # 3 against 3: the smallest p is 0.05
-        (3, 2, "**Disagrees**"),
+        (3, 2, "as soon or sooner. Whether sooner than RM-guided SPRL"),
     ],
 )
 def test_figure2_milestones_intervals_and_the_paper(tmp_path, seeds, other_reach, verdict):
@@ -390,6 +390,27 @@ def test_figure2_milestones_intervals_and_the_paper(tmp_path, seeds, other_reach
     assert verdict in text
     curricula = pd.read_csv(out / "fig2_curricula.csv")  # the self-paced methods only
     assert set(curricula.method) == {figures.METHODS[t] for t in exp.curriculum_teachers}
+
+
+@pytest.mark.parametrize(
+    ("spdl_reach", "verdict"),
+    [
+        ([1, 2, 3, 4], "SPDL p = 0.014; significant (p < 0.05) for SPDL."),
+        ([4, 5, 6, 7], "SPDL p = 0.23; none significant (p ≥ 0.05) on these seeds."),
+    ],
+)
+def test_a_method_ahead_of_rm_guided_is_tested_for_being_sooner(spdl_reach, verdict):
+    """A median ahead of RM-guided SPRL's disagrees with the paper; whether it is significantly
+    sooner (one-sided Mann–Whitney over the seeds) is said beside it, so that a tie on a few
+    seeds does not read as a reversal."""
+    reached = {
+        "rm_sprl": np.array([5.0, 6.0, 7.0, 8.0]),
+        "spdl": np.array(spdl_reach, dtype=float),
+        "default": np.array([np.nan] * 4),
+    }
+    text = figures._verdict("rm_sprl", reached)
+    assert text.startswith("**Disagrees**: RM-guided SPRL's median is iteration 6.5, and SPDL")
+    assert text.endswith(verdict)
 
 
 @pytest.mark.parametrize(
