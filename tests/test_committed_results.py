@@ -28,7 +28,7 @@ def test_the_committed_figure_2_report_rebuilds_from_its_runs(tmp_path, monkeypa
         "fig2", "paper", [1, 2, 3, 4, 5], FIG2_PAPER / "runs", tmp_path, ["learner=batched_sac"]
     )
     assert "40 of 40 runs finished" in text
-    committed = (FIG2_PAPER / "fig2.md").read_text()
+    committed = (REPO / FIG2_PAPER / "fig2.md").read_text()
     assert without_provenance(text) == without_provenance(committed)
     tables = sorted(p.name for p in (REPO / FIG2_PAPER).glob("fig2*.csv"))
     assert tables == sorted(p.name for p in tmp_path.glob("fig2*.csv")) and len(tables) == 5

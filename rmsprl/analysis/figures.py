@@ -417,19 +417,18 @@ def _verdict(fastest: str, reached: dict[str, np.ndarray]) -> str:
     ahead = [t for t, v in others.items() if median_reached(v) <= own]
     if ahead:
         names = ", ".join(f"{_label(t)} (median {median_reached(reached[t]):g})" for t in ahead)
-        tests = {t: sooner_test(reached[t], reached[fastest]) for t in ahead}
-        significant = [_label(t) for t, p in tests.items() if p < 0.05]
+        p_sooner = {t: sooner_test(reached[t], reached[fastest]) for t in ahead}
+        tests = ", ".join(f"{_label(t)} p = {p:.2g}" for t, p in p_sooner.items())
+        significant = [_label(t) for t, p in p_sooner.items() if p < 0.05]
+        conclusion = (
+            f"significant (p < 0.05) for {', '.join(significant)}"
+            if significant
+            else "none significant (p ≥ 0.05) on these seeds"
+        )
         return (
             f"**Disagrees**: {_label(fastest)}'s median is iteration {own:g}, and {names} "
             f"reached {SOONER_LEVEL:.0%} as soon or sooner. Whether sooner than "
-            f"{_label(fastest)} (one-sided Mann–Whitney): "
-            + ", ".join(f"{_label(t)} p = {p:.2g}" for t, p in tests.items())
-            + "; "
-            + (
-                f"significant (p < 0.05) for {', '.join(significant)}."
-                if significant
-                else "none significant (p ≥ 0.05) on these seeds."
-            )
+            f"{_label(fastest)} (one-sided Mann–Whitney): {tests}; {conclusion}."
         )
     weak = [t for t, v in others.items() if not sooner_test(reached[fastest], v) < 0.05]
     if weak:
