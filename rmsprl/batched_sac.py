@@ -52,6 +52,7 @@ imported, without importing sbx.
 from __future__ import annotations
 
 import functools
+import itertools
 import logging
 import math
 from collections.abc import Callable, Sequence
@@ -84,6 +85,8 @@ except ImportError as err:
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # SB3's sac/policies.py
 SQUASH_EPS = 1e-6  # SB3's SquashedDiagGaussianDistribution epsilon
+# The replay buffer's columns of one value, whose arrays SB3 keeps without a last axis.
+_SCALAR_COLUMNS = frozenset({"rewards", "dones"})
 
 _ACTIVATIONS: dict[str, Callable[[jax.Array], jax.Array]] = {
     "relu": nn.relu,
@@ -238,29 +241,92 @@ class _Spec:
     log_alpha0: float
     learning_rate: float
     seed_axis: str
+    lanes: int
 
 
-def _over_seeds(f: Callable[..., Any], seed_axis: str) -> Callable[..., Any]:
+def _over_seeds(f: Callable[..., Any], seed_axis: str, lanes: int) -> Callable[..., Any]:
     """``f`` applied to each seed's slice of its arguments (leading axis), in one XLA program.
 
-    ``"vmap"``: ``jax.vmap(f)``, the seeds' operations batched; a group of one runs as two (its
-    copy dropped), as XLA compiles a batch of one as unbatched operations. XLA may still order a
-    float reduction differently for another group width, so a seed agrees with itself in a
-    group of another size to rounding (≈1e-8 after the first updates), not bit for bit.
     ``"map"``: ``jax.lax.map(f)``, one compiled body run seed after seed, the same whatever the
-    group's width: a seed is bit-identical alone and in any group (training ≈25% slower).
+    group's width. ``"vmap"``: ``jax.vmap(f)`` over ``lanes`` seeds at a time, the seeds'
+    operations batched (fewer, larger kernels: faster where the networks are small); the
+    leading axis is a multiple of ``lanes`` (the learner pads its group), several chunks of
+    ``lanes`` run one after another. Either way every seed runs the same compiled program
+    whatever its group: XLA picks a batched kernel's algorithm by its shape, so a program of
+    another width could round a seed's numbers differently, while the lanes of one program
+    compute alike (``tests/test_batched_sac.py`` checks a seed alone, in groups of 5, 10 and
+    15 and in every lane).
     """
     if seed_axis == "map":
         return lambda *args: jax.lax.map(lambda xs: f(*xs), args)
     batched = jax.vmap(f)
 
-    def widened(*args: Any) -> Any:
-        if jax.tree.leaves(args)[0].shape[0] > 1:
-            return batched(*args)
-        twice = jax.tree.map(lambda x: jnp.concatenate([x, x]), args)
-        return jax.tree.map(lambda x: x[:1], batched(*twice))
+    def chunked(*args: Any) -> Any:
+        width = jax.tree.leaves(args)[0].shape[0]
+        split = jax.tree.map(lambda x: x.reshape(width // lanes, lanes, *x.shape[1:]), args)
+        out = jax.lax.map(lambda xs: batched(*xs), split)
+        return jax.tree.map(lambda x: x.reshape(width, *x.shape[2:]), out)
 
-    return widened
+    return chunked
+
+
+class _Flat:
+    """A parameter tree held as one flat vector: its leaves in tree order, each raveled (the
+    order of ``jax.flatten_util.ravel_pytree``).
+
+    The learner keeps each network, and each of its Adam moments, as one such vector, so that
+    a jitted call handles a dozen arrays instead of a hundred (every array costs the seed loop
+    a slice and an update, and Adam a kernel); :meth:`tree` gives back flax's tree, what the
+    networks apply and what checkpoints hold. Works on numpy and JAX arrays with any leading
+    (seed) axes.
+    """
+
+    def __init__(self, tree: Any) -> None:
+        leaves, self.treedef = jax.tree.flatten(tree)
+        self.shapes = [tuple(leaf.shape) for leaf in leaves]
+        sizes = [math.prod(shape) for shape in self.shapes]
+        self.offsets = [0, *itertools.accumulate(sizes)]
+        self.size = self.offsets[-1]
+
+    def tree(self, flat: Any) -> Any:
+        """The tree of ``flat`` (``[..., size]``), its leaves ``[..., *shape]``."""
+        lead = flat.shape[:-1]
+        spans = itertools.pairwise(self.offsets)
+        leaves = [
+            flat[..., a:b].reshape(*lead, *shape)
+            for (a, b), shape in zip(spans, self.shapes, strict=True)
+        ]
+        return jax.tree.unflatten(self.treedef, leaves)
+
+    def flat(self, tree: Any) -> Any:
+        """Inverse of :meth:`tree`."""
+        leaves = self.treedef.flatten_up_to(tree)
+        lead = leaves[0].shape[: leaves[0].ndim - len(self.shapes[0])]
+        xp = jnp if isinstance(leaves[0], jax.Array) else np
+        return xp.concatenate([xp.reshape(leaf, (*lead, -1)) for leaf in leaves], axis=-1)
+
+
+# The learner's state: which entries are a network's flat vector (and whose layout), and which
+# an Adam state over one (its moments flat in that layout).
+_NETWORKS = {"actor": "actor", "critic": "critic", "critic_target": "critic"}
+_OPTIMISERS = {"actor_opt": "actor", "critic_opt": "critic"}
+
+
+def _convert_state(state: dict[str, Any], layouts: dict[str, _Flat], to_tree: bool) -> dict:
+    """The learner's state with its flat vectors as flax trees (``to_tree``) or back."""
+
+    def convert(layout: _Flat, value: Any) -> Any:
+        return layout.tree(value) if to_tree else layout.flat(value)
+
+    out = dict(state)
+    for name, network in _NETWORKS.items():
+        out[name] = convert(layouts[network], state[name])
+    for name, network in _OPTIMISERS.items():
+        adam, *rest = state[name]
+        layout = layouts[network]
+        moments = {"mu": convert(layout, adam.mu), "nu": convert(layout, adam.nu)}
+        out[name] = (adam._replace(**moments), *rest)
+    return out
 
 
 @functools.cache
@@ -275,20 +341,27 @@ def _functions(spec: _Spec) -> SimpleNamespace:
     log_alpha0 = spec.log_alpha0
     gamma, tau, target_entropy = spec.gamma, spec.tau, spec.target_entropy
     learn_alpha = spec.learn_alpha
+    axis = (spec.seed_axis, spec.lanes)
+    obs0, act0 = jnp.zeros((1, obs_dim)), jnp.zeros((1, act_dim))
+    key0 = jax.random.PRNGKey(0)
+    layouts = {
+        "actor": _Flat(jax.eval_shape(actor.init, key0, obs0)),
+        "critic": _Flat(jax.eval_shape(critic.init, key0, obs0, act0)),
+    }
+    actor_tree, critic_tree = layouts["actor"].tree, layouts["critic"].tree
 
     def unscale(a: jax.Array) -> jax.Array:  # SB3's unscale_action: [-1, 1] → [low, high]
         return low + 0.5 * (a + 1.0) * (high - low)
 
     def init_one(key: jax.Array) -> tuple[dict[str, Any], dict[str, jax.Array]]:
         actor_key, critic_key, act_key, train_key, eval_key = jax.random.split(key, 5)
-        obs, act = jnp.zeros((1, obs_dim)), jnp.zeros((1, act_dim))
-        actor_params = actor.init(actor_key, obs)
-        critic_params = critic.init(critic_key, obs, act)
+        actor_params = layouts["actor"].flat(actor.init(actor_key, obs0))
+        critic_params = layouts["critic"].flat(critic.init(critic_key, obs0, act0))
         log_alpha = jnp.asarray(log_alpha0, jnp.float32)
         state = {
             "actor": actor_params,
             "critic": critic_params,
-            "critic_target": jax.tree.map(jnp.copy, critic_params),
+            "critic_target": jnp.copy(critic_params),
             "log_ent_coef": log_alpha,
             "actor_opt": optimizer.init(actor_params),
             "critic_opt": optimizer.init(critic_params),
@@ -298,9 +371,27 @@ def _functions(spec: _Spec) -> SimpleNamespace:
 
     init = jax.jit(jax.vmap(init_one))
 
+    # ------------------------------------------------------------------ the replay buffer
+    # One row per transition, [obs, action in [-1, 1], reward, next obs, done], in one array
+    # [n_seeds, buffer_size, width] that the jitted calls write (donated: in place) and read.
+    widths = {"observations": obs_dim, "actions": act_dim, "rewards": 1}
+    widths |= {"next_observations": obs_dim, "dones": 1}
+    ends = list(itertools.accumulate(widths.values()))
+    bounds = {name: (end - w, end) for (name, w), end in zip(widths.items(), ends, strict=True)}
+
+    def put(buffer: jax.Array, pos: jax.Array, row: jax.Array) -> jax.Array:
+        return jax.lax.dynamic_update_slice(buffer, row[:, None, :], (0, pos, 0))
+
+    def unpack(rows: jax.Array) -> tuple[jax.Array, ...]:
+        parts = tuple(rows[..., a:b] for a, b in bounds.values())
+        obs, actions, rewards, next_obs, dones = parts
+        return obs, actions, rewards[..., 0], next_obs, dones[..., 0]
+
+    # ------------------------------------------------------------------ acting
+
     def act_one(params, key, obs, random, deterministic):
         key, noise_key, uniform_key = jax.random.split(key, 3)
-        mean, log_std = actor.apply(params, obs[None])
+        mean, log_std = actor.apply(actor_tree(params), obs[None])
         if deterministic:
             policy_action = jnp.tanh(mean)
         else:
@@ -310,14 +401,21 @@ def _functions(spec: _Spec) -> SimpleNamespace:
         action = jnp.where(random, uniform, policy_action[0])
         return unscale(action), key
 
-    @partial(jax.jit, static_argnames="deterministic")
-    def act(actor_params, keys, obs, random, deterministic):
-        return _over_seeds(partial(act_one, deterministic=deterministic), spec.seed_axis)(
+    def act_all(actor_params, keys, obs, random, deterministic):
+        return _over_seeds(partial(act_one, deterministic=deterministic), *axis)(
             actor_params, keys, obs, random
         )
 
+    act = jax.jit(act_all, static_argnames="deterministic")
+
+    @partial(jax.jit, static_argnames="deterministic", donate_argnames="buffer")
+    def store_act(buffer, pos, row, actor_params, keys, obs, random, deterministic):
+        return put(buffer, pos, row), *act_all(actor_params, keys, obs, random, deterministic)
+
+    store = jax.jit(put, donate_argnames="buffer")
+
     def predict_one(params, key, obs, deterministic):
-        mean, log_std = actor.apply(params, obs)
+        mean, log_std = actor.apply(actor_tree(params), obs)
         if deterministic:
             return unscale(jnp.tanh(mean)), key
         key, noise_key = jax.random.split(key)
@@ -326,32 +424,59 @@ def _functions(spec: _Spec) -> SimpleNamespace:
 
     @partial(jax.jit, static_argnames="deterministic")
     def predict(actor_params, i, key, obs, deterministic):
-        return predict_one(jax.tree.map(lambda x: x[i], actor_params), key, obs, deterministic)
+        return predict_one(actor_params[i], key, obs, deterministic)
 
     @partial(jax.jit, static_argnames="deterministic")
     def predict_all(actor_params, keys, obs, advance, deterministic):
-        actions, new_keys = _over_seeds(
-            partial(predict_one, deterministic=deterministic), spec.seed_axis
-        )(actor_params, keys, obs)
+        actions, new_keys = _over_seeds(partial(predict_one, deterministic=deterministic), *axis)(
+            actor_params, keys, obs
+        )
         return actions, jnp.where(advance[:, None], new_keys, keys)
 
-    @partial(jax.jit, static_argnames=("n_steps", "batch_size"))
-    def sample_indices(keys, upper, n_steps, batch_size):
-        def one(key):
-            # ALGO LOGIC: uniform with replacement over the filled part (SB3's sample)
-            key, sample_key = jax.random.split(key)
-            return key, jax.random.randint(sample_key, (n_steps, batch_size), 0, upper)
-
-        return jax.vmap(one)(keys)
+    # ------------------------------------------------------------------ training
 
     def gradient_step(state, key, batch):
         obs, actions, rewards, next_obs, dones = batch
         key, pi_key, next_key = jax.random.split(key, 3)
+        alpha = jnp.exp(state["log_ent_coef"])  # α before its own update (SB3)
 
-        # ALGO LOGIC: entropy coefficient, α taken before its own update (SB3)
-        mean, log_std = actor.apply(state["actor"], obs)
-        _, log_prob = _squashed_sample(mean, log_std, pi_key)
-        alpha = jnp.exp(state["log_ent_coef"])
+        # ALGO LOGIC: soft Bellman target from the target critics, min over the two
+        next_mean, next_log_std = actor.apply(actor_tree(state["actor"]), next_obs)
+        next_actions, next_log_prob = _squashed_sample(next_mean, next_log_std, next_key)
+        target_critics = critic_tree(state["critic_target"])
+        next_q = critic.apply(target_critics, next_obs, next_actions).min(axis=0)
+        next_q = next_q[:, 0] - alpha * next_log_prob
+        target_q = jax.lax.stop_gradient(rewards + (1.0 - dones) * gamma * next_q)
+
+        # ALGO LOGIC: critic loss 0.5 * sum over critics of the MSE
+        def critic_loss(params):
+            q = critic.apply(params, obs, actions)[..., 0]
+            return 0.5 * ((q - target_q[None]) ** 2).mean(axis=1).sum()
+
+        # The gradients taken by layer, then raveled: one concatenation (a gradient taken of
+        # the flat vector would be assembled layer by layer, a pass over it for each).
+        q_loss, grads = jax.value_and_grad(critic_loss)(critic_tree(state["critic"]))
+        grads = layouts["critic"].flat(grads)
+        updates, critic_opt = optimizer.update(grads, state["critic_opt"])
+        critic_params = optax.apply_updates(state["critic"], updates)
+
+        # ALGO LOGIC: actor loss with the updated critics; its sample's log-probability is
+        # also the entropy coefficient's (SB3 draws one sample for both)
+        updated_critics = critic_tree(critic_params)
+
+        def actor_loss(params):
+            m, s = actor.apply(params, obs)
+            pi, logp = _squashed_sample(m, s, pi_key)
+            q_pi = critic.apply(updated_critics, obs, pi).min(axis=0)[:, 0]
+            return (alpha * logp - q_pi).mean(), logp
+
+        loss_and_grad = jax.value_and_grad(actor_loss, has_aux=True)
+        (pi_loss, log_prob), grads = loss_and_grad(actor_tree(state["actor"]))
+        grads = layouts["actor"].flat(grads)
+        updates, actor_opt = optimizer.update(grads, state["actor_opt"])
+        actor_params = optax.apply_updates(state["actor"], updates)
+
+        # ALGO LOGIC: entropy coefficient loss, on the actor's sample before its update
         if learn_alpha:
 
             def alpha_loss(log_alpha):
@@ -362,33 +487,6 @@ def _functions(spec: _Spec) -> SimpleNamespace:
             log_alpha = optax.apply_updates(state["log_ent_coef"], updates)
         else:
             ent_opt, log_alpha = state["ent_coef_opt"], state["log_ent_coef"]
-
-        # ALGO LOGIC: soft Bellman target from the target critics, min over the two
-        next_mean, next_log_std = actor.apply(state["actor"], next_obs)
-        next_actions, next_log_prob = _squashed_sample(next_mean, next_log_std, next_key)
-        next_q = critic.apply(state["critic_target"], next_obs, next_actions).min(axis=0)
-        next_q = next_q[:, 0] - alpha * next_log_prob
-        target_q = jax.lax.stop_gradient(rewards + (1.0 - dones) * gamma * next_q)
-
-        # ALGO LOGIC: critic loss 0.5 * sum over critics of the MSE
-        def critic_loss(params):
-            q = critic.apply(params, obs, actions)[..., 0]
-            return 0.5 * ((q - target_q[None]) ** 2).mean(axis=1).sum()
-
-        q_loss, grads = jax.value_and_grad(critic_loss)(state["critic"])
-        updates, critic_opt = optimizer.update(grads, state["critic_opt"])
-        critic_params = optax.apply_updates(state["critic"], updates)
-
-        # ALGO LOGIC: actor loss with the updated critics, same sample as α's loss
-        def actor_loss(params):
-            m, s = actor.apply(params, obs)
-            pi, logp = _squashed_sample(m, s, pi_key)
-            q_pi = critic.apply(critic_params, obs, pi).min(axis=0)[:, 0]
-            return (alpha * logp - q_pi).mean()
-
-        pi_loss, grads = jax.value_and_grad(actor_loss)(state["actor"])
-        updates, actor_opt = optimizer.update(grads, state["actor_opt"])
-        actor_params = optax.apply_updates(state["actor"], updates)
 
         # ALGO LOGIC: Polyak averaging of the target critics (target_update_interval=1)
         target = optax.incremental_update(critic_params, state["critic_target"], tau)
@@ -403,26 +501,47 @@ def _functions(spec: _Spec) -> SimpleNamespace:
         }
         return new_state, key, (pi_loss, q_loss, alpha)
 
-    def train_one(state, key, batches):
-        n_steps = batches[0].shape[0]
+    def train_all(state, keys, buffer, upper, n_steps, batch_size):
+        def train_one(state, key, seed):
+            # ALGO LOGIC: uniform with replacement over the filled part (SB3's sample)
+            key, sample_key = jax.random.split(key)
+            idx = jax.random.randint(sample_key, (n_steps, batch_size), 0, upper)
+            batches = unpack(buffer[seed, idx])  # [n_steps, batch_size, ...] each
 
-        def body(i, carry):
-            state, key, _ = carry
-            batch = tuple(b[i] for b in batches)
-            return gradient_step(state, key, batch)
+            def body(i, carry):
+                state, key, _ = carry
+                return gradient_step(state, key, tuple(b[i] for b in batches))
 
-        zero = jnp.zeros((), jnp.float32)
-        return jax.lax.fori_loop(0, n_steps, body, (state, key, (zero, zero, zero)))
+            zero = jnp.zeros((), jnp.float32)
+            return jax.lax.fori_loop(0, n_steps, body, (state, key, (zero, zero, zero)))
 
-    train = jax.jit(_over_seeds(train_one, spec.seed_axis))
+        # A padding lane (see SeedBatchedSAC.lanes) trains on the last seed's transitions.
+        lanes = jax.tree.leaves(state)[0].shape[0]
+        seeds = jnp.minimum(jnp.arange(lanes), buffer.shape[0] - 1)
+        return _over_seeds(train_one, *axis)(state, keys, seeds)
+
+    statics = ("n_steps", "batch_size")
+    # The state is not donated: aliasing it makes XLA copy the seed loop's outputs (measured:
+    # +30 % on Case 3's training call).
+    train = jax.jit(train_all, static_argnames=statics)
+
+    @partial(jax.jit, static_argnames=statics, donate_argnames="buffer")
+    def store_train(buffer, pos, row, state, keys, upper, n_steps, batch_size):
+        buffer = put(buffer, pos, row)
+        return buffer, *train_all(state, keys, buffer, upper, n_steps, batch_size)
+
     return SimpleNamespace(
         actor=actor,
+        layouts=layouts,
+        columns=bounds,
         init=init,
         act=act,
+        store_act=store_act,
+        store=store,
         predict=predict,
         predict_all=predict_all,
-        sample_indices=sample_indices,
         train=train,
+        store_train=store_train,
     )
 
 
@@ -458,12 +577,19 @@ class SeedBatchedSAC:
         net_arch: Sequence[int] | dict[str, Sequence[int]] = (256, 256),
         activation_fn: Any = "relu",
         seed_axis: str = "vmap",
+        lanes: int = 10,
     ) -> None:
         self.n_seeds = _positive_int(n_seeds, "n_seeds")
         require(
             seed_axis in ("vmap", "map"), "seed_axis", f"must be vmap or map, got {seed_axis!r}"
         )
         self.seed_axis = seed_axis
+        self.lanes = _positive_int(lanes, "lanes", minimum=2)
+        # The seeds' lanes in the jitted calls: with vmap the group is padded to a multiple of
+        # ``lanes`` (copies of its last seed, whose results are dropped), so that every group
+        # runs the same program.
+        chunks = -(-self.n_seeds // self.lanes)
+        self.n_lanes = chunks * self.lanes if seed_axis == "vmap" else self.n_seeds
         seeds = list(seeds) if isinstance(seeds, Sequence | np.ndarray) else [seeds]
         require(
             len(seeds) == self.n_seeds,
@@ -534,22 +660,22 @@ class SeedBatchedSAC:
             float(np.log(ent_coef_init)),
             self.learning_rate,
             seed_axis,
+            self.lanes if seed_axis == "vmap" else 1,
         )
         self._fn = _functions(spec)
 
-        keys = jnp.stack([jax.random.PRNGKey(s) for s in self.seeds])
+        keys = jnp.stack([jax.random.PRNGKey(s) for s in self._padded(self.seeds)])
         self._state, self._keys = self._fn.init(keys)
-        n, size = self.n_seeds, self.buffer_size
-        self.buffers = {
-            "observations": np.zeros((n, size, self.obs_dim), np.float32),
-            "actions": np.zeros((n, size, self.act_dim), np.float32),
-            "rewards": np.zeros((n, size), np.float32),
-            "next_observations": np.zeros((n, size, self.obs_dim), np.float32),
-            "dones": np.zeros((n, size), np.float32),
-        }
+        # What checkpoints hold: the state with its flat vectors as flax trees (its leaves).
+        self._tree_state = jax.eval_shape(self._as_trees, self._state)
+        width = max(b for _, b in self._fn.columns.values())
+        self._buffer = jnp.zeros((self.n_seeds, self.buffer_size, width), jnp.float32)
+        # The last stored transition, not yet in the buffer: (row, position). The next jitted
+        # call (act or train) writes it, so that a lockstep step costs one call.
+        self._pending: tuple[np.ndarray, int] | None = None
         self.pos = 0
         self.full = False
-        self.num_timesteps = np.zeros(n, np.int64)
+        self.num_timesteps = np.zeros(self.n_seeds, np.int64)
         self.n_updates = 0
 
     # ----------------------------------------------------------------- settings
@@ -577,8 +703,6 @@ class SeedBatchedSAC:
         require(ok, "ent_coef", f"must be 'auto', 'auto_<init>' or a number > 0, got {value!r}")
         return False, float(value)
 
-    # ----------------------------------------------------------------- jitted functions
-
     # ----------------------------------------------------------------- acting
 
     def _random_mask(self) -> np.ndarray:
@@ -586,12 +710,25 @@ class SeedBatchedSAC:
 
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
         """One action per seed (``[n_seeds, *action_shape]``, in the env's bounds), uniform for
-        the seeds whose step count is below ``learning_starts``; one jitted call."""
+        the seeds whose step count is below ``learning_starts``; one jitted call, which also
+        writes the transition stored last."""
         obs = np.asarray(obs, np.float32).reshape(self.n_seeds, self.obs_dim)
-        actions, self._keys["act"] = self._fn.act(
-            self._state["actor"], self._keys["act"], obs, self._random_mask(), deterministic
-        )
-        return np.asarray(actions).reshape(self.n_seeds, *self.action_space.shape)
+        args = (self._state["actor"], self._keys["act"], *self._padded(obs, self._random_mask()))
+        if self._pending is None:
+            actions, self._keys["act"] = self._fn.act(*args, deterministic)
+        else:
+            (row, pos), self._pending = self._pending, None
+            self._buffer, actions, self._keys["act"] = self._fn.store_act(
+                self._buffer, pos, row, *args, deterministic
+            )
+        actions = np.asarray(actions)[: self.n_seeds]
+        return actions.reshape(self.n_seeds, *self.action_space.shape)
+
+    def _padded(self, *arrays: Any) -> Any:
+        """Arrays of one entry per seed, padded to the learner's lanes (copies of the last)."""
+        pad = self.n_lanes - self.n_seeds
+        out = tuple(np.concatenate([a, np.repeat(a[-1:], pad, 0)]) if pad else a for a in arrays)
+        return out if len(out) > 1 else out[0]
 
     def predict_seed(
         self, i: int, obs: np.ndarray, deterministic: bool = True
@@ -623,12 +760,14 @@ class SeedBatchedSAC:
         n_batch = obs.shape[1]
         obs = obs.reshape(self.n_seeds, n_batch, self.obs_dim)
         acting = np.ones(self.n_seeds, bool) if acting is None else np.asarray(acting, bool)
+        obs, acting = self._padded(obs, acting)
         actions, keys = self._fn.predict_all(
             self._state["actor"], self._keys["eval"], obs, acting, deterministic
         )
         if not deterministic:
             self._keys["eval"] = keys
-        return np.asarray(actions).reshape(self.n_seeds, n_batch, *self.action_space.shape)
+        actions = np.asarray(actions)[: self.n_seeds]
+        return actions.reshape(self.n_seeds, n_batch, *self.action_space.shape)
 
     def seed_view(self, i: int) -> SeedView:
         """Seed ``i`` as an object with SB3's ``predict`` (what ``Evaluator.evaluate`` calls)."""
@@ -648,20 +787,55 @@ class SeedBatchedSAC:
     ) -> None:
         """One transition per seed. ``next_obs`` is what ``env.step`` returned (for an episode
         that ended, its final observation); ``done = terminated``, so a truncated episode is
-        bootstrapped (SB3's ``handle_timeout_termination``). Counts one env step per seed."""
+        bootstrapped (SB3's ``handle_timeout_termination``). Counts one env step per seed.
+
+        The transition reaches the replay buffer with the next :meth:`act` or :meth:`train`
+        (their jitted call writes it), or before anything reads the buffer."""
         del truncated  # only for SB3's signature: a time-out is not a terminal state
-        n, p, b = self.n_seeds, self.pos, self.buffers
+        n, columns = self.n_seeds, self._fn.columns
         actions = np.asarray(actions, np.float32).reshape(n, self.act_dim)
         # ALGO LOGIC: actions stored in [-1, 1] (SB3's scale_action)
         scaled = 2.0 * (actions - self._low) / (self._high - self._low) - 1.0
-        b["observations"][:, p] = np.asarray(obs, np.float32).reshape(n, self.obs_dim)
-        b["actions"][:, p] = np.clip(scaled, -1.0, 1.0)
-        b["rewards"][:, p] = np.asarray(rewards, np.float32).reshape(n)
-        b["next_observations"][:, p] = np.asarray(next_obs, np.float32).reshape(n, self.obs_dim)
-        b["dones"][:, p] = np.asarray(terminated, np.float32).reshape(n)
-        self.pos = (p + 1) % self.buffer_size
+        row = np.empty((n, self._buffer.shape[-1]), np.float32)
+        values = {
+            "observations": np.asarray(obs, np.float32).reshape(n, self.obs_dim),
+            "actions": np.clip(scaled, -1.0, 1.0),
+            "rewards": np.asarray(rewards, np.float32).reshape(n, 1),
+            "next_observations": np.asarray(next_obs, np.float32).reshape(n, self.obs_dim),
+            "dones": np.asarray(terminated, np.float32).reshape(n, 1),
+        }
+        for name, (a, b) in columns.items():
+            row[:, a:b] = values[name]
+        self._flush()
+        self._pending = (row, self.pos)
+        self.pos = (self.pos + 1) % self.buffer_size
         self.full = self.full or self.pos == 0
         self.num_timesteps += 1
+
+    def _flush(self) -> None:
+        """Write the pending transition into the buffer (a jitted call of its own)."""
+        if self._pending is not None:
+            (row, pos), self._pending = self._pending, None
+            self._buffer = self._fn.store(self._buffer, pos, row)
+
+    def _copy_columns(self, index: Any = ()) -> dict[str, np.ndarray]:
+        """SB3's buffer arrays, copied out of ``buffer[index]`` (rewards and dones without
+        their last axis). The numpy view copied from dies here: while one lives, the next call
+        cannot write the buffer in place, and JAX copies it."""
+        self._flush()
+        rows = np.asarray(self._buffer)[index]
+        out = {}
+        for name, (a, b) in self._fn.columns.items():
+            part = rows[..., a:b]
+            out[name] = np.array(part[..., 0] if name in _SCALAR_COLUMNS else part)
+        return out
+
+    @property
+    def buffers(self) -> dict[str, np.ndarray]:
+        """Copies of the replay buffers, by SB3's names: ``observations``, ``actions`` (in
+        [-1, 1]), ``rewards``, ``next_observations``, ``dones``, each ``[n_seeds,
+        buffer_size, ...]``."""
+        return self._copy_columns()
 
     @property
     def buffer_fill(self) -> int:
@@ -680,65 +854,84 @@ class SeedBatchedSAC:
 
     def train(self, n_gradient_steps: int | None = None) -> dict[str, np.ndarray]:
         """``n_gradient_steps`` (default ``gradient_steps``) SAC updates of every seed in one
-        jitted call, each seed on its own minibatches. Returns the last step's per-seed
-        ``actor_loss``, ``critic_loss`` and ``ent_coef``."""
+        jitted call, each seed on its own minibatches, drawn and gathered inside the call.
+        Returns the last step's per-seed ``actor_loss``, ``critic_loss`` and ``ent_coef``."""
         k = self.gradient_steps if n_gradient_steps is None else n_gradient_steps
         k = _positive_int(k, "n_gradient_steps")
         require(self.buffer_fill > 0, "train", "needs at least one stored transition")
-        self._keys["train"], idx = self._fn.sample_indices(
-            self._keys["train"], self.buffer_fill, k, self.batch_size
-        )
-        idx = np.asarray(idx)
-        rows = np.arange(self.n_seeds)[:, None, None]
-        names = ("observations", "actions", "rewards", "next_observations", "dones")
-        batches = tuple(self.buffers[name][rows, idx] for name in names)
-        self._state, self._keys["train"], (pi_loss, q_loss, alpha) = self._fn.train(
-            self._state, self._keys["train"], batches
-        )
+        args = (self._state, self._keys["train"])
+        sizes = {"upper": self.buffer_fill, "n_steps": k, "batch_size": self.batch_size}
+        if self._pending is None:
+            out = self._fn.train(*args, self._buffer, **sizes)
+        else:
+            (row, pos), self._pending = self._pending, None
+            self._buffer, *out = self._fn.store_train(self._buffer, pos, row, *args, **sizes)
+        self._state, self._keys["train"], (pi_loss, q_loss, alpha) = out
         self.n_updates += k
+        n = self.n_seeds
         return {
-            "actor_loss": np.asarray(pi_loss),
-            "critic_loss": np.asarray(q_loss),
-            "ent_coef": np.asarray(alpha),
+            "actor_loss": np.asarray(pi_loss)[:n],
+            "critic_loss": np.asarray(q_loss)[:n],
+            "ent_coef": np.asarray(alpha)[:n],
         }
 
     # ----------------------------------------------------------------- state
 
+    def _as_trees(self, state: dict[str, Any]) -> dict[str, Any]:
+        return _convert_state(state, self._fn.layouts, to_tree=True)
+
     def params(self, i: int | None = None) -> dict[str, Any]:
-        """The networks, α and optimiser states as numpy (seed ``i``'s, or stacked)."""
-        state = jax.tree.map(np.asarray, self._state)
+        """The networks, α and optimiser states as numpy (seed ``i``'s, or stacked), in flax's
+        trees (``params["actor"]["params"]["_Linear_0"]["Dense_0"]["kernel"]``)."""
+        n = self.n_seeds
+        state = self._as_trees(jax.tree.map(lambda x: np.array(x[:n]), self._state))
         return state if i is None else jax.tree.map(lambda x: x[i], state)
 
     def state_dict(self) -> dict[str, np.ndarray]:
         """Everything that changes, as flat numpy arrays (``np.savez`` takes it as it is)."""
+        return self._state_dict(slice(None), self.buffer_size)
+
+    def _state_dict(self, seeds: slice, fill: int) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {}
-        for j, leaf in enumerate(jax.tree.leaves(self._state)):
-            out[f"state/{j:04d}"] = np.asarray(leaf)
+        for j, leaf in enumerate(jax.tree.leaves(self.params())):
+            out[f"state/{j:04d}"] = leaf[seeds]
         for name, key in self._keys.items():
-            out[f"keys/{name}"] = np.asarray(key)
-        for name, array in self.buffers.items():
-            out[f"buffers/{name}"] = array.copy()
+            out[f"keys/{name}"] = np.array(key)[: self.n_seeds][seeds]
+        for name, array in self._copy_columns((seeds, slice(fill))).items():
+            out[f"buffers/{name}"] = array
         out["pos"] = np.asarray(self.pos)
         out["full"] = np.asarray(self.full)
-        out["num_timesteps"] = self.num_timesteps.copy()
+        out["num_timesteps"] = self.num_timesteps[seeds].copy()
         out["n_updates"] = np.asarray(self.n_updates)
-        out["seeds"] = np.asarray(self.seeds)
+        out["seeds"] = np.asarray(self.seeds)[seeds]
         return out
 
     def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
         """Restore :meth:`state_dict`'s output (into a learner made with the same settings)."""
         seeds = tuple(int(s) for s in np.asarray(state["seeds"]))
         require(seeds == self.seeds, "seeds", f"state has {list(seeds)}, learner {self.seeds}")
-        leaves, treedef = jax.tree.flatten(self._state)
+        leaves, treedef = jax.tree.flatten(self._tree_state)
         new = [np.asarray(state[f"state/{j:04d}"]) for j in range(len(leaves))]
         for old, leaf in zip(leaves, new, strict=True):
-            require(old.shape == leaf.shape, "state", f"shape {leaf.shape}, expected {old.shape}")
-        self._state = jax.tree.unflatten(treedef, [jnp.asarray(x) for x in new])
-        self._keys = {name: jnp.asarray(state[f"keys/{name}"]) for name in self._keys}
-        for name, array in self.buffers.items():
+            shape = (self.n_seeds, *old.shape[1:])
+            require(leaf.shape == shape, "state", f"shape {leaf.shape}, expected {shape}")
+        flat = _convert_state(jax.tree.unflatten(treedef, new), self._fn.layouts, to_tree=False)
+        self._state = jax.tree.map(lambda x: jnp.asarray(self._padded(x)), flat)
+        self._keys = {
+            name: jnp.asarray(self._padded(np.asarray(state[f"keys/{name}"])))
+            for name in self._keys
+        }
+        rows = np.empty(self._buffer.shape, np.float32)
+        for name, (a, b) in self._fn.columns.items():
             loaded = np.asarray(state[f"buffers/{name}"])
-            require(loaded.shape == array.shape, "buffer_size", f"state has {loaded.shape}")
-            self.buffers[name] = loaded.astype(array.dtype, copy=True)
+            if name in _SCALAR_COLUMNS:
+                loaded = loaded[..., None]
+            require(
+                loaded.shape == rows[..., a:b].shape, "buffer_size", f"state has {loaded.shape}"
+            )
+            rows[..., a:b] = loaded
+        self._pending = None
+        self._buffer = jnp.asarray(rows)
         self.pos = int(state["pos"])
         self.full = bool(state["full"])
         self.num_timesteps = np.asarray(state["num_timesteps"], np.int64).copy()
@@ -751,16 +944,7 @@ class SeedBatchedSAC:
         small); :meth:`load_seed_state_dicts` puts the rest back as zeros.
         """
         require(0 <= i < self.n_seeds, "i", f"must be in [0, {self.n_seeds}), got {i}")
-        fill = self.buffer_fill
-        out: dict[str, np.ndarray] = {}
-        for name, array in self.state_dict().items():
-            if name.startswith("buffers/"):
-                out[name] = array[i : i + 1, :fill]
-            elif name in ("pos", "full", "n_updates"):  # shared by the group (lockstep)
-                out[name] = array
-            else:
-                out[name] = array[i : i + 1]
-        return out
+        return self._state_dict(slice(i, i + 1), self.buffer_fill)
 
     def load_seed_state_dicts(self, states: Sequence[dict[str, np.ndarray]]) -> None:
         """Restore the group from one :meth:`seed_state_dict` per seed, in the group's order

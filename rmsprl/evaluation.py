@@ -10,6 +10,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 from rmsprl import limits
 from rmsprl.distributions import GaussianContextDistribution
+from rmsprl.envs.batch import env_batch
 from rmsprl.errors import ConfigError, require
 
 
@@ -27,7 +28,8 @@ class Evaluator:
 
     The contexts are drawn once from the target (truncated to the bounds) with ``seed``, so
     every method and every seed is evaluated on the same set. The envs are built once and
-    stepped together, so the policy runs one batched forward pass per time step.
+    stepped together (:func:`evaluate_together`), so the policy runs one batched forward pass
+    per time step.
     """
 
     def __init__(
@@ -64,16 +66,11 @@ class Evaluator:
 
         return evaluate_together([self], act)[0]
 
-    def reset(self) -> np.ndarray:
-        """Every env reset to its context, the first observations stacked."""
-        # Reseeded every time: each evaluation starts from the same initial states, and no env
-        # state carries over from one evaluation to the next.
-        return np.stack(
-            [
-                env.reset(seed=self.seed + i, options={"context": c})[0]
-                for i, (env, c) in enumerate(zip(self.envs, self.contexts, strict=True))
-            ]
-        )
+    @property
+    def reset_seeds(self) -> list[int]:
+        """Each env's reset seed. Reseeded every time: each evaluation starts from the same
+        initial states, and no env state carries over from one evaluation to the next."""
+        return [self.seed + i for i in range(len(self.envs))]
 
     def close(self) -> None:
         for env in self.envs:
@@ -88,29 +85,32 @@ def evaluate_together(
     ``act(obs, active)`` gets every evaluator's observations, ``[n_evaluators, episodes, *obs]``,
     and which episodes still run, ``[n_evaluators, episodes]``, and returns the actions in the
     same layout (those of finished episodes are ignored): one policy call per time step for all.
+    Every evaluator's episodes are stepped as one batch (:func:`rmsprl.envs.batch.env_batch`:
+    as arrays where the env has a vectorised batch, the two-door grid's).
     """
     require(
         len({len(e.envs) for e in evaluators}) == 1,
         "evaluators",
         "must all run the same number of episodes",
     )
-    obs = np.stack([e.reset() for e in evaluators])
-    n, episodes = obs.shape[:2]
+    batch = env_batch([env for e in evaluators for env in e.envs])
+    seeds = [seed for e in evaluators for seed in e.reset_seeds]
+    obs = batch.reset(seeds, np.concatenate([e.contexts for e in evaluators]))
+    n, episodes = len(evaluators), len(evaluators[0].envs)
+    obs = obs.reshape(n, episodes, *obs.shape[1:])
     active = np.ones((n, episodes), dtype=bool)
     returns = np.zeros((n, episodes))
     success = np.zeros((n, episodes), dtype=bool)
     discount = [1.0] * n  # Python floats, as the single-policy evaluation always had them
     while active.any():
-        actions = act(obs, active)
-        for g, i in zip(*np.nonzero(active), strict=True):
-            next_obs, reward, terminated, truncated, info = (
-                evaluators[g].envs[i].step(actions[g, i])
-            )
-            returns[g, i] += discount[g] * reward
-            obs[g, i] = next_obs
-            if terminated or truncated:
-                active[g, i] = False
-                success[g, i] = bool(info["success"])
+        actions = np.asarray(act(obs, active))
+        step = batch.step(actions.reshape(n * episodes, *actions.shape[2:]), active.reshape(-1))
+        rewards = step.rewards.reshape(n, episodes)
+        returns[active] += (np.asarray(discount)[:, None] * rewards)[active]
+        obs[active] = step.obs.reshape(obs.shape)[active]
+        ended = active & (step.terminated | step.truncated).reshape(n, episodes)
+        success[ended] = step.success.reshape(n, episodes)[ended]
+        active &= ~ended
         discount = [d * e.gamma for d, e in zip(discount, evaluators, strict=True)]
     return [
         {"eval_success": float(s.mean()), "eval_return": float(r.mean())}

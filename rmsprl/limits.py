@@ -32,3 +32,5 @@ MAX_UPDATES_PER_CALL = 4096
 # env.max_episode_steps [10000, the registered Swimmer cap]: every evaluation runs each episode
 # to its end.
 MAX_EPISODE_STEPS = 1_000_000
+# learner.lanes (learner=batched_sac, seed_axis=vmap) [10]: every group is padded to a multiple.
+MAX_LANES = 1024

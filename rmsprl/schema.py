@@ -365,8 +365,12 @@ class BatchedSACConfig(SACKeys):
     """gradient steps per jitted call: trains every gradient_steps × train_freq env steps,
     that many steps at once (SB3's update-to-data ratio)"""
     seed_axis: str = field(default="map", metadata={"check": _one_of("map", "vmap")})
-    """map: a seed learns bit-identically alone and in any group; vmap: faster training, a
-    seed's numbers depend on its group's width at float rounding"""
+    """how the seeds share a jitted call: map, one seed after another (large networks); vmap,
+    lanes seeds batched into each operation (small networks: faster). Either way a seed
+    learns bit-identically alone and in any group"""
+    lanes: int = bounded(Bound(2, limits.MAX_LANES, integer=True), 10)
+    """with vmap, the seeds batched together: a group is padded to a multiple of lanes
+    (padding costs time: a group of 5 in lanes of 10 trains about as slowly as 10)"""
 
 
 # ------------------------------------------------------------------------- runner and evaluation

@@ -160,12 +160,13 @@ def test_truncated_step_bootstraps():
     assert b["actions"][0, :2].tolist() == [[1.0, 1.0], [-1.0, -1.0]]  # scaled to [-1, 1]
 
 
-def test_seed_behaves_the_same_in_any_group():
-    """seed_axis='map': seed 3 alone, in a group of 5 and in one of 10, bit-identical after
-    training (each seed's random stream comes from its own seed only)."""
-    groups = {
-        seeds: make(seeds, seed_axis="map") for seeds in ((3,), tuple(range(5)), tuple(range(10)))
-    }
+@pytest.mark.parametrize("seed_axis", ["map", "vmap"])
+def test_seed_behaves_the_same_in_any_group(seed_axis):
+    """Seed 3 alone, in a group of 5 and in one of 10, bit-identical after training (each
+    seed's random stream comes from its own seed only). With vmap in lanes of 4: alone in a
+    padded chunk, in lane 3 of the first of two chunks, in lane 3 of the first of three."""
+    settings = {"seed_axis": seed_axis, "lanes": 4}
+    groups = {seeds: make(seeds, **settings) for seeds in ((3,), tuple(range(5)), tuple(range(10)))}
     for seeds, learner in groups.items():
         drive(learner, SyntheticEnvs(seeds), 120)
         assert learner.n_updates > 0
@@ -174,17 +175,22 @@ def test_seed_behaves_the_same_in_any_group():
     assert same(alone, groups[tuple(range(10))].params(3))
     assert not same(alone, groups[tuple(range(10))].params(4))
     assert alone["log_ent_coef"] != 0.0  # α learned ('auto'), from log(1.0)
+    obs = np.ones((10, 3), np.float32)
+    evaluation = groups[tuple(range(10))].predict_all(obs[:, None], deterministic=False)
+    assert np.array_equal(groups[(3,)].predict_all(obs[3:4, None], False)[0], evaluation[3])
 
 
-def test_vmap_groups_agree_to_rounding():
-    """seed_axis='vmap' (the default): seed 3's warm-up actions are bit-identical in groups of
-    5 and 10, its parameters after training equal to float rounding."""
-    five, ten = make(tuple(range(5))), make(tuple(range(10)))
-    drive(five, SyntheticEnvs(tuple(range(5))), 120)
-    drive(ten, SyntheticEnvs(tuple(range(10))), 120)
+def test_vmap_and_map_learn_alike():
+    """The two seed axes run the same SAC: seed 3's warm-up actions bit-identical, its
+    parameters after training equal to float rounding (their kernels differ)."""
+    seeds = tuple(range(5))
+    mapped, batched = make(seeds, seed_axis="map"), make(seeds, seed_axis="vmap", lanes=3)
+    drive(mapped, SyntheticEnvs(seeds), 120)
+    drive(batched, SyntheticEnvs(seeds), 120)
     warm_up = SMALL["learning_starts"]
-    assert np.array_equal(five.buffers["actions"][3, :warm_up], ten.buffers["actions"][3, :warm_up])
-    for a, b in zip(leaves(five.params(3)), leaves(ten.params(3)), strict=True):
+    a, b = mapped.buffers["actions"][3, :warm_up], batched.buffers["actions"][3, :warm_up]
+    assert np.array_equal(a, b)
+    for a, b in zip(leaves(mapped.params(3)), leaves(batched.params(3)), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-6)
 
 

@@ -1,4 +1,5 @@
-"""The environments of the paper's cases; importing this registers their Gymnasium ids.
+"""The environments of the paper's cases; importing this registers their Gymnasium ids, and the
+two-door grid's vectorised batch (:mod:`rmsprl.envs.batch`, what evaluations step).
 
 It also selects MuJoCo's headless EGL backend for Cases 2 and 3 unless ``MUJOCO_GL`` is set:
 MuJoCo's default (GLFW) needs a display, and the backend is fixed when ``mujoco`` is first
@@ -35,3 +36,9 @@ if HALF_CHEETAH_ID not in registry:
         entry_point="rmsprl.envs.half_cheetah:make_half_cheetah",
         max_episode_steps=2000,
     )
+
+from rmsprl.envs.batch import VECTORISED  # noqa: E402
+from rmsprl.envs.two_door import TwoDoorEnv  # noqa: E402
+from rmsprl.envs.two_door_batch import TwoDoorBatch  # noqa: E402
+
+VECTORISED[TwoDoorEnv] = TwoDoorBatch.from_chains

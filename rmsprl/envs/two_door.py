@@ -110,18 +110,36 @@ def in_opening(x: int, centre: int) -> bool:
     return abs(x - centre) <= DOOR_HALF_WIDTH
 
 
+NAN_ACTION = "action: got NaN; expected a value in [-1, 1]"
+
+
 def _action_value(action: Any) -> float:
     value = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
     if math.isnan(value):
-        raise ValueError("action: got NaN; expected a value in [-1, 1]")
+        raise ValueError(NAN_ACTION)
     return min(max(value, -1.0), 1.0)
+
+
+def action_values(actions: np.ndarray) -> np.ndarray:
+    """:func:`_action_value` of each row of ``actions`` (``[n, ...]``, its first entry)."""
+    values = np.asarray(actions, dtype=np.float64).reshape(len(actions), -1)[:, 0]
+    if np.isnan(values).any():
+        raise ValueError(NAN_ACTION)
+    return np.minimum(np.maximum(values, -1.0), 1.0)
 
 
 class ActionMap:
     """How SAC's 1-D action in [-1, 1] picks one of the four moves (values outside clip)."""
 
+    MOVES: tuple[str, ...] = ()
+
     def move(self, action: Any) -> str:
         """The move (a key of ``MOVE_DELTAS``) that ``action`` makes."""
+        raise NotImplementedError
+
+    def move_indices(self, values: np.ndarray) -> np.ndarray:
+        """The moves (indices into ``MOVES``) of clipped action values (:func:`action_values`),
+        as :meth:`move` makes them, for many at once."""
         raise NotImplementedError
 
     def action_for(self, move: str) -> np.ndarray:
@@ -136,6 +154,9 @@ class EqualBins(ActionMap):
 
     def move(self, action: Any) -> str:
         return self.MOVES[min(int((_action_value(action) + 1.0) * 2.0), 3)]
+
+    def move_indices(self, values: np.ndarray) -> np.ndarray:
+        return np.minimum(np.floor((values + 1.0) * 2.0), 3).astype(np.intp)
 
     def action_for(self, move: str) -> np.ndarray:
         return np.array([-0.75 + 0.5 * self.MOVES.index(move)], dtype=np.float32)
@@ -155,6 +176,9 @@ class RoundedActions(ActionMap):
 
     def move(self, action: Any) -> str:
         return self.MOVES[round(3.0 * (_action_value(action) + 1.0) / 2.0)]
+
+    def move_indices(self, values: np.ndarray) -> np.ndarray:
+        return np.rint(3.0 * (values + 1.0) / 2.0).astype(np.intp)  # halves to even, as round
 
     def action_for(self, move: str) -> np.ndarray:
         return np.array([self._CENTRES[self.MOVES.index(move)]], dtype=np.float32)

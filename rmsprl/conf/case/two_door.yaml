@@ -39,6 +39,9 @@ sac:
   learning_rate: 3.0e-4  # SB3's default
   net_arch: [64, 64]
   activation_fn: torch.nn.Tanh
+  # learner=batched_sac: 64 x 64 networks train faster with their seeds batched (vmap, in
+  # lanes of 10: a group of 10 in one call, bench/seed_group.py)
+  seed_axis: vmap
 eval_episodes: 100
 budgets:
   paper:  # the published runs: 350 iterations of 16384 steps (15 seeds)

@@ -13,3 +13,6 @@ runner:
 learner:
   policy_kwargs:
     activation_fn: ${case.sac.activation_fn}  # a torch class's name (torch.nn.Tanh)
+  # How the seeds share each jitted call: the case's choice (vmap for small networks, where a
+  # call's time is its operations' count; map for large ones, where it is their arithmetic).
+  seed_axis: ${oc.select:case.sac.seed_axis,map}
