@@ -14,13 +14,24 @@ import time
 
 import env_steps
 import eval_time
+import roofline
 import runner_overhead
 import sac_steps
 import seed_group
 import teacher_update
+import versus_commit
 from common import print_figures
 
-SCRIPTS = (teacher_update, env_steps, eval_time, runner_overhead, sac_steps, seed_group)
+SCRIPTS = (
+    teacher_update,
+    env_steps,
+    eval_time,
+    runner_overhead,
+    sac_steps,
+    seed_group,
+    roofline,
+    versus_commit,
+)
 
 
 def main() -> None:

@@ -46,7 +46,8 @@ buffers, positions, keys, step counters); a learner restored with :meth:`load_st
 continues bit-identically.
 
 XLA runs on one thread (as in :mod:`rmsprl.sbx_sac`): the flag is set here, before JAX is first
-imported, without importing sbx.
+imported, without importing sbx; the random draws are lowered unrolled
+(:func:`rmsprl.xla.unrolled_threefry`: the same numbers, fewer kernels).
 """
 
 from __future__ import annotations
@@ -82,6 +83,8 @@ except ImportError as err:
     raise ConfigError(
         "_target_", f"rmsprl.batched_sac needs the sbx extra ({err}); pip install -e '.[sbx]'"
     ) from None
+
+xla.unrolled_threefry()
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # SB3's sac/policies.py
 SQUASH_EPS = 1e-6  # SB3's SquashedDiagGaussianDistribution epsilon
@@ -532,6 +535,7 @@ def _functions(spec: _Spec) -> SimpleNamespace:
 
     return SimpleNamespace(
         actor=actor,
+        gradient_step=gradient_step,  # one seed's update, unjitted (bench/roofline.py)
         layouts=layouts,
         columns=bounds,
         init=init,

@@ -144,23 +144,39 @@ class CurriculumWrapper(gym.Wrapper):
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
+        ended = terminated or truncated
+        self.record(reward, info["rm_transition"], ended, bool(info["success"]))
+        return obs, reward, terminated, truncated, info
+
+    def record(
+        self, reward: float, rm_transition: tuple[int, int], ended: bool, success: bool
+    ) -> None:
+        """Account for a step the env took (its reward and RM transition); an episode that
+        ``ended`` goes to ``finished`` and to the teacher. :meth:`step` calls it; a seed group
+        that steps the envs as arrays (:mod:`rmsprl.envs.batch`) calls it for each env."""
         discounted = self._discount * reward
         self._return += discounted
-        self._transition_returns[self._index[info["rm_transition"]]] += discounted
+        self._transition_returns[self._index[rm_transition]] += discounted
         self._discount *= self._gamma
         self._length += 1
-        if terminated or truncated:
+        if ended:
             episode = Episode(
                 context=self._context,
                 discounted_return=self._return,
                 transition_returns=self._transition_returns,
                 length=self._length,
-                success=bool(info["success"]),
+                success=success,
             )
             self.finished.append(episode)
             if self._on_episode_end is not None:
                 self._on_episode_end(episode)
-        return obs, reward, terminated, truncated, info
+
+    def next_context(self) -> np.ndarray:
+        """Start the next episode's accounting under the teacher's next context, and return it
+        (what :meth:`reset` hands the env, for a caller that resets the env itself)."""
+        context = np.asarray(self._sample_context(), dtype=np.float64)
+        self._start_episode(context)
+        return context
 
     def pop_finished(self) -> list[Episode]:
         """The episodes finished since the last call (the teacher's data for one iteration)."""

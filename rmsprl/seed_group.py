@@ -12,7 +12,8 @@ directory, written by the same pieces as a single run's (:mod:`rmsprl.run_direct
 
 Per lockstep step (SB3's ``collect_rollouts`` for one env): the learner acts for every seed;
 each env steps, and an episode that ends is reset at once (the final observation is what is
-stored, SB3's ``terminal_observation``); the transitions are stored; every ``n_step`` steps each
+stored, SB3's ``terminal_observation``; :class:`~rmsprl.envs.lockstep.LockstepEnvs` steps the
+two-door grid's envs as arrays); the transitions are stored; every ``n_step`` steps each
 seed's iteration ends (the evaluation, when due, runs all seeds' policies together,
 :func:`rmsprl.evaluation.evaluate_together`); then the learner trains when SB3's schedule says
 so. That order is SB3's: its callback ends an iteration in ``on_step``, before the gradient step
@@ -52,6 +53,7 @@ from rmsprl.checkpoint import (
     write_checkpoint,
 )
 from rmsprl.curriculum import CurriculumIteration, resumed_progress
+from rmsprl.envs.lockstep import LockstepEnvs
 from rmsprl.episodes import CurriculumWrapper
 from rmsprl.errors import ConfigError, require
 from rmsprl.evaluation import Evaluator, evaluate_together
@@ -257,23 +259,16 @@ class SeedGroupRunner:
                     dynamic_ncols=True,
                 )
             )
-            obs = np.stack([m.obs for m in members])
+            envs = LockstepEnvs([m.env for m in members], np.stack([m.obs for m in members]))
+            obs = envs.obs.copy()
             losses: dict[str, np.ndarray] = {}
             while step < total:
-                # ALGO LOGIC: one SAC step per seed (SB3's collect_rollouts), all in one call
+                # ALGO LOGIC: one SAC step per seed (SB3's collect_rollouts), all in one call;
+                # an episode that ends is reset at once, its final observation stored
                 actions = learner.act(obs)
-                next_obs = np.empty_like(obs)
-                rewards = np.zeros(len(members))
-                terminated = np.zeros(len(members), dtype=bool)
-                truncated = np.zeros(len(members), dtype=bool)
-                for k, m in enumerate(members):
-                    o, rewards[k], terminated[k], truncated[k], _ = m.env.step(actions[k])
-                    next_obs[k] = o
-                    if terminated[k] or truncated[k]:
-                        o, _ = m.env.reset()
-                    m.obs = o
+                next_obs, rewards, terminated, truncated = envs.step(actions)
                 learner.store(obs, actions, rewards, next_obs, terminated, truncated)
-                obs = np.stack([m.obs for m in members])
+                obs = envs.obs.copy()
                 step += 1
                 iteration_ends = step % self.n_step == 0
                 # ALGO LOGIC: SB3 ends an iteration in its callback's on_step, before the
@@ -284,17 +279,26 @@ class SeedGroupRunner:
                 if learner.train_due():
                     losses = learner.train()
                 if iteration_ends and members[0].curriculum.iteration < self.iterations:
+                    self._sync(members, envs)
                     for m in members:  # after the update: a resumed group goes on from here
                         self._checkpoint(m)
                 if step % _BAR_EVERY == 0:
                     bar.update(_BAR_EVERY * len(members))
             bar.update(bar.total - bar.n)
+            self._sync(members, envs)
             for m in members:
                 self._write_final_results(m)
         for r in runs:
             r.evaluator.close()
             log.info("results in %s", r.output_dir, extra={"seed": r.seed})
         return {i: m.curriculum.rows for (i, _), m in zip(starts, members, strict=True)}
+
+    @staticmethod
+    def _sync(members: list[_Member], envs: LockstepEnvs) -> None:
+        """Each seed's env chain and current observation, as its checkpoint pickles them."""
+        envs.sync()
+        for m, obs in zip(members, envs.obs, strict=True):
+            m.obs = obs.copy()
 
     def _member(self, k: int, run: SeedRun, checkpoint: Checkpoint | None) -> _Member:
         if checkpoint is None:

@@ -24,3 +24,21 @@ def one_thread(importer: str) -> None:
     os.environ["XLA_FLAGS"] = " ".join([current, *extra]).strip()
     if extra and "jax" in sys.modules:
         log.warning("JAX was imported before %s: XLA may use more than one thread", importer)
+
+
+def unrolled_threefry() -> None:
+    """Lower JAX's threefry2x32 (every ``jax.random`` draw) on the CPU unrolled, as JAX lowers it
+    on accelerators: the same bits, without the 5-iteration loop JAX emits on the CPU to keep
+    programs small. Each iteration of that loop is a dozen tiny kernels, which dominate a
+    seed group's action call (``bench/seed_group.py``: about 30 % of it). Imports JAX; does
+    nothing (and logs why) where this JAX lacks the private names it replaces.
+    """
+    try:
+        from jax._src.interpreters import mlir
+        from jax._src.random import threefry2x32 as threefry
+
+        mlir.register_lowering(
+            threefry.threefry2x32_p, threefry._threefry2x32_lowering_rule, platform="cpu"
+        )
+    except (ImportError, AttributeError) as err:
+        log.info("threefry2x32 keeps JAX's CPU lowering: %s", err)

@@ -525,3 +525,25 @@ def test_paper_iterations_are_sb3_sacs_given_the_same_random_numbers(tmp_path, m
     assert_same_weights(model, learner.params(0), rtol=0.0, atol=2e-3)
     np.testing.assert_allclose(model.log_ent_coef.item(), learner.params(0)["log_ent_coef"],
                                rtol=1e-4)  # fmt: skip
+
+
+def test_random_draws_are_lowered_unrolled_with_the_same_numbers():
+    """rmsprl.xla.unrolled_threefry (called by the learner's module): jax.random's programs on
+    the CPU have no loop left, and draw what JAX's own lowering draws (a fresh process)."""
+    import json
+    import subprocess
+    import sys
+
+    import jax
+
+    def draw(key):
+        return jax.random.normal(jax.random.split(key)[1], (6,))
+
+    assert "while" not in jax.jit(draw).lower(jax.random.PRNGKey(7)).compile().as_text()
+    code = (
+        "import json, jax; key = jax.random.PRNGKey(7); "
+        "print(json.dumps(jax.random.normal(jax.random.split(key)[1], (6,)).tolist()))"
+    )
+    theirs = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert theirs.returncode == 0, theirs.stderr
+    assert np.asarray(draw(jax.random.PRNGKey(7))).tolist() == json.loads(theirs.stdout)

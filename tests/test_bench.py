@@ -26,8 +26,11 @@ if os.environ.get("CI") or importlib.util.find_spec("sbx") is not None:
     EXPECTED |= {
         "learner_speedup_case1",
         "learner_speedup_case2",
-        "seed_group_speedup_case1_n4",
-        "seed_group_speedup_case2_n4",
+        *(f"seed_group_speedup_case{k}_n4" for k in (1, 2, 3)),
+        "seed_group_over_sbx_case3",
+        "seed_group_eval_share_case1",
+        *(f"seed_group_roofline_share_case{k}" for k in (1, 2, 3)),
+        "seed_group_new_over_old_case1",
     }
 
 

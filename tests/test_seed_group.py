@@ -53,6 +53,38 @@ def test_a_seed_learns_the_same_alone_and_in_a_group(tmp_path):
     assert np.isfinite(rows["eval_success"][[1, 3]]).all()  # evaluated every 2 and at the end
 
 
+@pytest.mark.parametrize("teacher", ["rm_sprl", "default"])
+def test_envs_stepped_as_arrays_give_the_runs_of_envs_stepped_one_by_one(
+    tmp_path, monkeypatch, teacher
+):
+    """The two-door envs of a group stepped as one array (rmsprl/envs/lockstep.py) and each on
+    its own: the same rows, teachers and final learner states, with episodes that end at walls,
+    at the goal's machine states and at the time limit; product observations or not."""
+    from rmsprl.envs import batch as batch_module
+    from rmsprl.envs.lockstep import LockstepEnvs
+    from rmsprl.envs.two_door_batch import TwoDoorBatch
+
+    extra = [f"teacher={teacher}", "env.max_episode_steps=60"]
+    group = build_group(configs([1, 2], *extra), [tmp_path / "x1", tmp_path / "x2"])
+    wrappers = [r.train_env for r in group.runs]
+    for w in wrappers:
+        w.reset(seed=0)
+    assert isinstance(LockstepEnvs(wrappers, np.zeros((2, 1)))._batch, TwoDoorBatch)
+    arrays = run_group([1, 2], tmp_path / "arrays", *extra)
+    monkeypatch.setattr(batch_module, "VECTORISED", {})
+    each = run_group([1, 2], tmp_path / "each", *extra)
+    for a, b in zip(arrays, each, strict=True):
+        assert metrics_rows(a) == metrics_rows(b)
+        assert (a / "teacher.json").read_text() == (b / "teacher.json").read_text()
+        for part in ("learner.zip", "replay_buffer.pkl"):  # .npz contents
+            states = [np.load(latest_checkpoint(d) / part) for d in (a, b)]
+            assert states[0].files == states[1].files
+            for name in states[0].files:
+                assert np.array_equal(states[0][name], states[1][name]), name
+    rows = read_metrics(arrays[0] / METRICS_FILE)
+    assert rows["n_episodes"].sum() > 812 / 60  # some episodes shorter than the time limit
+
+
 @pytest.mark.parametrize(
     "teacher",
     ["default", "default_star", "goal_gan", "alp_gmm", "spdl", "intermediate_sprl",

@@ -33,6 +33,7 @@ class BatchStep:
     terminated: np.ndarray  # bool
     truncated: np.ndarray  # bool
     success: np.ndarray  # bool
+    rm_transitions: np.ndarray  # [n, 2]: each env's RM transition (q, q')
 
 
 class EnvBatch(Protocol):
@@ -45,6 +46,9 @@ class EnvBatch(Protocol):
 
     def step(self, actions: np.ndarray, active: np.ndarray) -> BatchStep:
         """The envs where ``active`` is true take their action of ``actions``."""
+
+    def reset_envs(self, indices: np.ndarray, contexts: np.ndarray) -> np.ndarray:
+        """The envs of ``indices`` reset to ``contexts`` (without a seed); their observations."""
 
 
 class PythonEnvBatch:
@@ -66,10 +70,18 @@ class PythonEnvBatch:
         obs = np.zeros((self.n, *self.envs[0].observation_space.shape), np.float32)
         rewards = np.zeros(self.n)
         flags = np.zeros((3, self.n), dtype=bool)
+        transitions = np.zeros((self.n, 2), dtype=np.int64)
         for i in np.flatnonzero(active):
             obs[i], rewards[i], flags[0, i], flags[1, i], info = self.envs[i].step(actions[i])
             flags[2, i] = bool(info["success"])
-        return BatchStep(obs, rewards, *flags)
+            transitions[i] = info["rm_transition"]
+        return BatchStep(obs, rewards, *flags, transitions)
+
+    def reset_envs(self, indices: np.ndarray, contexts: np.ndarray) -> np.ndarray:
+        envs = [self.envs[i] for i in indices]
+        return np.stack(
+            [env.reset(options={"context": c})[0] for env, c in zip(envs, contexts, strict=True)]
+        )
 
 
 # The wrappers gymnasium.make puts around an env of this package (TimeLimit outermost), besides
@@ -83,22 +95,26 @@ class EnvChain:
 
     base: gym.Env  # the unwrapped env
     machine_wrapper: RewardMachineWrapper
-    max_episode_steps: int | None  # TimeLimit's, None without one
+    time_limit: TimeLimit | None
+
+    @property
+    def max_episode_steps(self) -> int | None:
+        return None if self.time_limit is None else int(self.time_limit._max_episode_steps)
 
 
 def env_chain(env: gym.Env) -> EnvChain | None:
     """``env``'s parts, if it is Gymnasium's wrappers around a reward machine around the
     unwrapped env; None for any other chain (a wrapper a batch would not know)."""
-    max_steps, outer = None, env
+    time_limit, outer = None, env
     while isinstance(outer, MAKE_WRAPPERS):
         if isinstance(outer, TimeLimit):
             if outer is not env:
                 return None
-            max_steps = int(outer._max_episode_steps)
+            time_limit = outer
         outer = outer.env
     if not isinstance(outer, RewardMachineWrapper) or isinstance(outer.env, gym.Wrapper):
         return None
-    return EnvChain(outer.env, outer, max_steps)
+    return EnvChain(outer.env, outer, time_limit)
 
 
 # Unwrapped env class → the vectorised batch of its chains (None where it cannot stand for
@@ -106,14 +122,18 @@ def env_chain(env: gym.Env) -> EnvChain | None:
 VECTORISED: dict[type, Callable[[Sequence[EnvChain]], EnvBatch | None]] = {}
 
 
-def env_batch(envs: Sequence[gym.Env]) -> EnvBatch:
-    """A batch of ``envs``: vectorised where :data:`VECTORISED` has their env and every chain
-    is one it stands for, else :class:`PythonEnvBatch`."""
+def vectorised_batch(envs: Sequence[gym.Env]) -> EnvBatch | None:
+    """The vectorised batch of ``envs`` where :data:`VECTORISED` has their env and every chain
+    is one it stands for, else None."""
     chains = [env_chain(env) for env in envs]
     if chains and all(c is not None for c in chains):
         kinds = {type(c.base) for c in chains}
         if len(kinds) == 1 and (make := VECTORISED.get(kinds.pop())) is not None:
-            batch = make(chains)
-            if batch is not None:
-                return batch
-    return PythonEnvBatch(envs)
+            return make(chains)
+    return None
+
+
+def env_batch(envs: Sequence[gym.Env]) -> EnvBatch:
+    """A batch of ``envs``: :func:`vectorised_batch`, else :class:`PythonEnvBatch`."""
+    batch = vectorised_batch(envs)
+    return PythonEnvBatch(envs) if batch is None else batch

@@ -84,7 +84,7 @@ class TwoDoorBatch:
         self._q = np.full(n, machine.initial_state)
         self._elapsed = np.zeros(n, dtype=np.int64)
         self._doors = np.zeros((n, 2), dtype=np.int64)
-        self._contexts = np.zeros((n, 2), dtype=np.float32)
+        self._contexts = np.zeros((n, 2), dtype=np.float64)
 
     @classmethod
     def from_chains(cls, chains: Sequence[EnvChain]) -> TwoDoorBatch | None:
@@ -96,19 +96,47 @@ class TwoDoorBatch:
         return cls(len(chains), first.base.action_map, *config[1:])
 
     def reset(self, seeds: Sequence[int], contexts: np.ndarray) -> np.ndarray:
-        """Every env at the start under its context (checked as ``TwoDoorEnv.reset`` checks
-        ``options["context"]``); the seeds, which that env draws only a missing context
-        from, are not needed."""
+        """Every env at the start under its context; the seeds, which the env draws only a
+        missing context from, are not needed."""
         del seeds
+        self.reset_envs(np.arange(self.n), contexts)
+        return self._observations()
+
+    def reset_envs(self, indices: np.ndarray, contexts: np.ndarray) -> np.ndarray:
+        """The envs of ``indices`` at the start under their contexts (checked as
+        ``TwoDoorEnv.reset`` checks ``options["context"]``); their observations."""
         checked = [
             context_from_options({"context": c}, self._low, self._high, None) for c in contexts
         ]
-        self._contexts = np.array(checked, dtype=np.float64).astype(np.float32)
-        self._doors = np.array([[door_column(a), door_column(b)] for a, b in checked])
-        self._x[:], self._y[:] = START
-        self._q[:] = self._initial_state
-        self._elapsed[:] = 0
-        return self._observations()
+        self._contexts[indices] = checked
+        self._doors[indices] = [[door_column(a), door_column(b)] for a, b in checked]
+        self._x[indices], self._y[indices] = START
+        self._q[indices] = self._initial_state
+        self._elapsed[indices] = 0
+        return self._observations()[indices]
+
+    def read_chains(self, chains: Sequence[EnvChain]) -> None:
+        """Take each env's state from its Python env chain (after a reset or a restore)."""
+        for i, chain in enumerate(chains):
+            base = chain.base
+            self._contexts[i] = base.context
+            self._doors[i] = [door_column(c) for c in base.context]
+            self._x[i], self._y[i] = base.position
+            self._q[i] = chain.machine_wrapper.rm_state
+            self._elapsed[i] = 0 if chain.time_limit is None else chain.time_limit._elapsed_steps
+
+    def write_chains(self, chains: Sequence[EnvChain]) -> None:
+        """Put each env's state into its Python env chain, which then goes on (or is pickled
+        into a checkpoint) as if it had taken every step itself."""
+        for i, chain in enumerate(chains):
+            base = chain.base
+            base.context = self._contexts[i].copy()
+            base.position = (int(self._x[i]), int(self._y[i]))
+            base._observation_template = np.array([0.0, 0.0, *base.context], dtype=np.float32)
+            base._background = None
+            chain.machine_wrapper._rm_state = int(self._q[i])
+            if chain.time_limit is not None:
+                chain.time_limit._elapsed_steps = int(self._elapsed[i])
 
     def step(self, actions: np.ndarray, active: np.ndarray) -> BatchStep:
         active = np.asarray(active, dtype=bool)
@@ -138,18 +166,21 @@ class TwoDoorBatch:
 
         rewards = np.zeros(self.n)
         terminated, truncated, success = (np.zeros(self.n, dtype=bool) for _ in range(3))
+        transitions = np.zeros((self.n, 2), dtype=np.int64)
         rewards[active] = self._reward[q, q_next]
         terminated[active] = self._terminal[q_next]
         success[active] = self._goal[q_next]
+        transitions[active, 0], transitions[active, 1] = q, q_next
         if self.max_episode_steps is not None:
             truncated[active] = elapsed >= self.max_episode_steps
-        return BatchStep(self._observations(), rewards, terminated, truncated, success)
+        obs = self._observations()
+        return BatchStep(obs, rewards, terminated, truncated, success, transitions)
 
     def _observations(self) -> np.ndarray:
         """``[x, y]`` scaled, the one-hot RM state in the product MDP, the context (float32)."""
         position = np.stack([_SCALED_COORDINATE[self._x], _SCALED_COORDINATE[self._y]], axis=1)
         parts = [position, self._one_hot[self._q]] if self.product else [position]
-        return np.concatenate([*parts, self._contexts], axis=1)
+        return np.concatenate([*parts, self._contexts.astype(np.float32)], axis=1)
 
 
 def _config(chain: EnvChain) -> tuple:
