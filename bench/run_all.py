@@ -14,11 +14,13 @@ import time
 
 import env_steps
 import eval_time
+import group_app
 import roofline
 import runner_overhead
 import sac_steps
 import seed_group
 import teacher_update
+import two_groups
 import versus_commit
 from common import print_figures
 
@@ -29,6 +31,8 @@ SCRIPTS = (
     runner_overhead,
     sac_steps,
     seed_group,
+    group_app,
+    two_groups,
     roofline,
     versus_commit,
 )

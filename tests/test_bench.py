@@ -31,6 +31,8 @@ if os.environ.get("CI") or importlib.util.find_spec("sbx") is not None:
         "seed_group_eval_share_case1",
         *(f"seed_group_roofline_share_case{k}" for k in (1, 2, 3)),
         "seed_group_new_over_old_case1",
+        "seed_group_app_steps_per_s_case1_n2",
+        "seed_group_pinned_over_unpinned_case1",
     }
 
 

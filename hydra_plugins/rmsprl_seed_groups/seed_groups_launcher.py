@@ -3,8 +3,10 @@
 The jobs of a multirun that differ only in ``seed`` run as one seed group
 (:mod:`rmsprl.seed_group`) when their learner trains seeds in lockstep (``learner=batched_sac``);
 any other job runs alone, as Hydra's basic launcher runs it. ``n_jobs`` groups run at once, each
-in its own process (joblib's loky backend, as Hydra's joblib launcher); ``n_jobs=1`` runs them
-one after another in this process. What a group does is :mod:`rmsprl.seed_group_jobs`'s.
+in its own process (joblib's loky backend, as Hydra's joblib launcher), each process pinned to a
+core of its own while it runs a group (``pin_cores``, :func:`rmsprl.cores.claimed_core`: side by
+side, unpinned groups get in each other's way); ``n_jobs=1`` runs them one after another in this
+process. What a group does is :mod:`rmsprl.seed_group_jobs`'s.
 """
 
 # No `from __future__ import annotations`: Hydra loads plugin modules without sys.modules,
@@ -33,6 +35,8 @@ class SeedGroupsLauncherConf:
     n_jobs: int = 1
     # Seeds per group at most; a setting with more seeds runs as several groups.
     max_seeds: int = 10
+    # With n_jobs > 1: each group's process on a core of its own (where one is free).
+    pin_cores: bool = True
 
 
 ConfigStore.instance().store(
@@ -41,12 +45,15 @@ ConfigStore.instance().store(
 
 
 class SeedGroupsLauncher(Launcher):
-    def __init__(self, n_jobs: int = 1, max_seeds: int = 10) -> None:
+    def __init__(self, n_jobs: int = 1, max_seeds: int = 10, pin_cores: bool = True) -> None:
         for name, value in (("n_jobs", n_jobs), ("max_seeds", max_seeds)):
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ValueError(f"hydra.launcher.{name}: must be an integer >= 1, got {value!r}")
+        if not isinstance(pin_cores, bool):
+            raise ValueError(f"hydra.launcher.pin_cores: must be true or false, got {pin_cores!r}")
         self.n_jobs = n_jobs
         self.max_seeds = max_seeds
+        self.pin_cores = pin_cores
         self.config: DictConfig | None = None
         self.task_function: TaskFunction | None = None
         self.hydra_context: HydraContext | None = None
@@ -88,7 +95,7 @@ class SeedGroupsLauncher(Launcher):
 
             state = Singleton.get_state()
             results = Parallel(n_jobs=self.n_jobs, backend="loky")(
-                delayed(self._run)(*a, state) for a in args
+                delayed(self._run)(*a, state, self.pin_cores) for a in args
             )
         returns: list[Any] = [None] * len(configs)
         for group, group_returns in zip(groups, results, strict=True):
@@ -96,10 +103,16 @@ class SeedGroupsLauncher(Launcher):
                 returns[i] = ret
         return returns
 
-    def _run(self, configs: list[DictConfig], singleton_state: dict[Any, Any]) -> list[JobReturn]:
+    def _run(
+        self, configs: list[DictConfig], singleton_state: dict[Any, Any], pin: bool = False
+    ) -> list[JobReturn]:
+        import contextlib
+
         from rmsprl import seed_group_jobs
+        from rmsprl.cores import claimed_core
 
         setup_globals()
         Singleton.set_state(singleton_state)
         assert self.hydra_context is not None and self.task_function is not None
-        return seed_group_jobs.run_group(configs, self.hydra_context, self.task_function)
+        with claimed_core() if pin else contextlib.nullcontext():
+            return seed_group_jobs.run_group(configs, self.hydra_context, self.task_function)
