@@ -9,9 +9,11 @@ Each case (all three by default) with its paper settings, as the app builds them
 two_door, 64x64 tanh nets, batch 64, train_freq 5, vmap in lanes of 10; Cases 2 and 3,
 swimmer and halfcheetah, 256x256 ReLU nets, batch 256, train_freq 8, map), product
 observations, the random-action phase shortened to ``--learning-starts`` steps. The group
-steps ``--n-seeds`` envs in lockstep: one action call (which also stores the previous step),
-each env's step, the host's part of the store, and every ``train_freq`` steps one training call
-for all seeds. SB3's SAC (``learner=sac``) and, on ``--sbx-cases``, sbx's (``learner=sbx_sac``,
+steps ``--n-seeds`` envs in lockstep as the app's runner does: one action call (which also
+stores the previous step), the envs' step in their curriculum wrappers
+(``rmsprl.envs.lockstep``: the two-door grid's as arrays; contexts drawn uniformly, not by a
+teacher), the host's part of the store, and every ``train_freq`` steps one training call for
+all seeds. SB3's SAC (``learner=sac``) and, on ``--sbx-cases``, sbx's (``learner=sbx_sac``,
 what a user would run instead: one seed a process, 8 gradient steps a call) run one seed with
 the same settings. Each measurement first runs the random-action phase and a few training
 calls (not timed: JAX compiles there), then times ``--steps`` steps per seed; the group and the
@@ -21,8 +23,7 @@ one-seed learners alternate ``--repeats`` times.
 aggregate steps/s (N seeds' steps) to SB3's one-seed steps/s, ``seed_group_over_sbx_case<k>``
 the same against sbx's. The ``seed_group_*_ms`` lines break the group's time per lockstep step
 down into action calls, env steps (resets included), stores, training calls and the loop's own
-Python (each part's timing includes its own Python: the env part is the list of ``env.step``
-calls and the resets).
+Python (each part's timing includes its own Python).
 
 ``seed_group_eval_share_case1`` (Case 1 measured): an evaluation's share of a paper-setting
 Case-1 group's time, ``eval_every`` (5) iterations of 16384 steps at the group's measured rate
@@ -46,6 +47,9 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 import rmsprl  # noqa: F401  (registers the env ids)
+from rmsprl.envs.lockstep import LockstepEnvs
+from rmsprl.episodes import CurriculumWrapper
+from rmsprl.reward_machines import RewardMachineWrapper
 
 FULL = {"n_seeds": 10, "steps": 2000, "repeats": 3, "learning_starts": 500, "eval_repeats": 3}
 QUICK = {"n_seeds": 4, "steps": 100, "repeats": 1, "learning_starts": 50, "eval_repeats": 1}
@@ -74,53 +78,60 @@ def one_seed_steps_per_second(
     return args.steps / (time.perf_counter() - start)
 
 
+def curriculum_env(cfg: DictConfig, seed: int) -> CurriculumWrapper:
+    """The case's env in the curriculum wrapper, as a run has it, its contexts uniform (a
+    stand-in teacher, drawing from the seed's own generator)."""
+    env = gym.make(cfg.env.id, product=True)
+    space = env.unwrapped.context_space
+    rng = np.random.default_rng(seed)
+    machine = env
+    while not isinstance(machine, RewardMachineWrapper):
+        machine = machine.env
+    sample = lambda: rng.uniform(space.low, space.high)  # noqa: E731
+    return CurriculumWrapper(env, sample, machine.machine, float(cfg.case.gamma))
+
+
 def make_group(args: argparse.Namespace, case: str, seed: int):
     cfg = config(args, case, "batched_sac")
-    envs = [gym.make(cfg.env.id, product=True) for _ in range(args.n_seeds)]
     seeds = [seed * args.n_seeds + i for i in range(args.n_seeds)]
-    space = envs[0]
+    wrappers = [curriculum_env(cfg, s) for s in seeds]
+    space = wrappers[0]
     group = instantiate(cfg.learner)(
         space.observation_space, space.action_space, n_seeds=args.n_seeds, seeds=seeds
     )
-    obs = np.stack([env.reset(seed=s)[0] for env, s in zip(envs, seeds, strict=True)])
-    return group, envs, obs
+    obs = np.stack([w.reset(seed=s)[0] for w, s in zip(wrappers, seeds, strict=True)])
+    return group, LockstepEnvs(wrappers, obs)
 
 
-def run_group(group, envs, obs, steps: int, times: dict[str, float]) -> np.ndarray:
-    """``steps`` lockstep steps, training whenever the learner says it is due."""
+def run_group(group, envs: LockstepEnvs, steps: int, times: dict[str, float]) -> None:
+    """``steps`` lockstep steps as the app's group takes them, training when it is due."""
     clock = time.perf_counter
+    obs = envs.obs.copy()
     for _ in range(steps):
         t0 = clock()
         actions = group.act(obs)
         t1 = clock()
-        results = [env.step(a) for env, a in zip(envs, actions, strict=True)]
-        next_obs = np.stack([r[0] for r in results])
-        terminated = np.array([r[2] for r in results])
-        truncated = np.array([r[3] for r in results])
+        next_obs, rewards, terminated, truncated = envs.step(actions)
         t2 = clock()
-        group.store(obs, actions, [r[1] for r in results], next_obs, terminated, truncated)
+        group.store(obs, actions, rewards, next_obs, terminated, truncated)
         t3 = clock()
-        obs = next_obs
-        for i in np.flatnonzero(terminated | truncated):
-            obs[i] = envs[i].reset()[0]
-        t4 = clock()
+        obs = envs.obs.copy()
         if group.train_due():
             group.train()
-        t5 = clock()
-        parts = (t1 - t0, t2 - t1 + t4 - t3, t3 - t2, t5 - t4)
+        t4 = clock()
+        parts = (t1 - t0, t2 - t1, t3 - t2, t4 - t3)
         for part, seconds in zip(PARTS[:4], parts, strict=True):
             times[part] += seconds
-    return obs
 
 
 def group_steps_per_second(args: argparse.Namespace, case: str, seed: int, times: dict[str, float]):
-    group, envs, obs = make_group(args, case, seed)
+    group, envs = make_group(args, case, seed)
     every = group.train_freq * group.gradient_steps
     warm_up = args.learning_starts + 2 * every  # not timed: JAX compiles here
-    obs = run_group(group, envs, obs, warm_up, dict.fromkeys(PARTS, 0.0))
+    run_group(group, envs, warm_up, dict.fromkeys(PARTS, 0.0))
     parts = dict.fromkeys(PARTS, 0.0)
     start = time.perf_counter()
-    run_group(group, envs, obs, args.steps, parts)
+    run_group(group, envs, args.steps, parts)
     elapsed = time.perf_counter() - start
     parts["python"] = elapsed - sum(parts.values())
     for part, seconds in parts.items():

@@ -33,7 +33,6 @@ from rmsprl.envs.two_door import (
     START,
     WALL,
     ActionMap,
-    TwoDoorEnv,
     TwoDoorLayout,
     action_values,
     door_column,
@@ -47,7 +46,12 @@ _NONE, _WALL, _DOOR1, _DOOR2, _BOX, _GOAL = range(len(LABELS))
 
 class TwoDoorBatch:
     """``n`` two-door envs of one config (action map, box, reward machine, product
-    observations, episode cap), reset to given contexts and stepped together."""
+    observations, episode cap), reset to given contexts and stepped together.
+
+    An env's position is its cell, ``x * GRID_SIZE + y``; a move is a lookup in a table of
+    every cell's neighbours, a step's label one in the env's own table of every cell's label
+    (made at reset, its doors from its context).
+    """
 
     def __init__(
         self,
@@ -62,12 +66,23 @@ class TwoDoorBatch:
         self.product = product
         self.max_episode_steps = max_episode_steps
         self._action_map = action_map
-        # The action map's moves as the env's move indices, and their (dx, dy).
-        moves = np.array([TwoDoorEnv.MOVES.index(m) for m in action_map.MOVES])
-        deltas = np.array([MOVE_DELTAS[m] for m in TwoDoorEnv.MOVES])
-        self._dx, self._dy = deltas[moves, 0], deltas[moves, 1]
-        self._in_box = np.zeros((GRID_SIZE, GRID_SIZE), dtype=bool)
-        self._in_box[np.ix_(layout.box_x, layout.box_y)] = True
+        # TwoDoorEnv.step: each cell's neighbour per move of the map (staying put at the edge)
+        x, y = np.divmod(np.arange(GRID_SIZE * GRID_SIZE), GRID_SIZE)
+        moved = []
+        for move in action_map.MOVES:
+            dx, dy = MOVE_DELTAS[move]
+            nx, ny = x + dx, y + dy
+            off = (nx < 0) | (nx >= GRID_SIZE) | (ny < 0) | (ny >= GRID_SIZE)
+            moved.append(np.where(off, x, nx) * GRID_SIZE + np.where(off, y, ny))
+        self._moved = np.stack(moved, axis=1)
+        # TwoDoorLayout.label of every cell off the door rows (theirs depend on the context)
+        self._fixed_labels = np.full(GRID_SIZE * GRID_SIZE, _NONE, dtype=np.int8)
+        in_box = np.isin(x, layout.box_x) & np.isin(y, layout.box_y)
+        self._fixed_labels[in_box] = _BOX
+        self._fixed_labels[GOAL[0] * GRID_SIZE + GOAL[1]] = _GOAL
+        self._cell_position = np.stack(
+            [_SCALED_COORDINATE[x], _SCALED_COORDINATE[y]], axis=1
+        )  # each cell's [x, y] observation
         states = range(machine.n_states)
         self._next_state = np.array([[machine.next_state(q, s) for s in LABELS] for q in states])
         self._reward = np.array(
@@ -79,12 +94,16 @@ class TwoDoorBatch:
         self._initial_state = machine.initial_state
         self._low = np.full(2, -4.0)
         self._high = np.full(2, 4.0)
-        self._x = np.full(n, START[0])
-        self._y = np.full(n, START[1])
+        self._start = START[0] * GRID_SIZE + START[1]
+        self._rows = np.arange(n)
+        self._cell = np.full(n, self._start)
         self._q = np.full(n, machine.initial_state)
         self._elapsed = np.zeros(n, dtype=np.int64)
-        self._doors = np.zeros((n, 2), dtype=np.int64)
         self._contexts = np.zeros((n, 2), dtype=np.float64)
+        self._labels = np.tile(self._fixed_labels, (n, 1))
+        q_columns = machine.n_states if product else 0
+        self._obs = np.zeros((n, 2 + q_columns + 2), dtype=np.float32)
+        self._obs_q = slice(2, 2 + q_columns)
 
     @classmethod
     def from_chains(cls, chains: Sequence[EnvChain]) -> TwoDoorBatch | None:
@@ -99,8 +118,8 @@ class TwoDoorBatch:
         """Every env at the start under its context; the seeds, which the env draws only a
         missing context from, are not needed."""
         del seeds
-        self.reset_envs(np.arange(self.n), contexts)
-        return self._observations()
+        self.reset_envs(self._rows, contexts)
+        return self._obs.copy()
 
     def reset_envs(self, indices: np.ndarray, contexts: np.ndarray) -> np.ndarray:
         """The envs of ``indices`` at the start under their contexts (checked as
@@ -108,22 +127,34 @@ class TwoDoorBatch:
         checked = [
             context_from_options({"context": c}, self._low, self._high, None) for c in contexts
         ]
-        self._contexts[indices] = checked
-        self._doors[indices] = [[door_column(a), door_column(b)] for a, b in checked]
-        self._x[indices], self._y[indices] = START
-        self._q[indices] = self._initial_state
-        self._elapsed[indices] = 0
-        return self._observations()[indices]
+        self._place(indices, np.array(checked), np.full(len(indices), self._start),
+                    np.full(len(indices), self._initial_state), 0)  # fmt: skip
+        return self._obs[indices]
+
+    def _place(self, indices, contexts, cells, states, elapsed) -> None:
+        """Set the envs of ``indices``: their contexts (and so their doors), cells, RM states."""
+        self._contexts[indices] = contexts
+        self._cell[indices], self._q[indices], self._elapsed[indices] = cells, states, elapsed
+        labels = np.tile(self._fixed_labels, (len(indices), 1))
+        columns = np.arange(GRID_SIZE)
+        for k, (row, through, wall) in enumerate(
+            ((FIRST_DOOR_ROW, _DOOR1, _WALL), (SECOND_DOOR_ROW, _DOOR2, _WALL))
+        ):
+            doors = np.array([door_column(c[k]) for c in contexts])
+            opening = np.abs(columns[None, :] - doors[:, None]) <= DOOR_HALF_WIDTH
+            labels[:, columns * GRID_SIZE + row] = np.where(opening, through, wall)
+        self._labels[indices] = labels
+        self._obs[indices, :2] = self._cell_position[cells]
+        self._obs[indices, self._obs_q] = self._one_hot[states] if self.product else 0.0
+        self._obs[indices, -2:] = contexts.astype(np.float32)
 
     def read_chains(self, chains: Sequence[EnvChain]) -> None:
         """Take each env's state from its Python env chain (after a reset or a restore)."""
-        for i, chain in enumerate(chains):
-            base = chain.base
-            self._contexts[i] = base.context
-            self._doors[i] = [door_column(c) for c in base.context]
-            self._x[i], self._y[i] = base.position
-            self._q[i] = chain.machine_wrapper.rm_state
-            self._elapsed[i] = 0 if chain.time_limit is None else chain.time_limit._elapsed_steps
+        contexts = np.array([c.base.context for c in chains], dtype=np.float64)
+        cells = np.array([c.base.position[0] * GRID_SIZE + c.base.position[1] for c in chains])
+        states = np.array([c.machine_wrapper.rm_state for c in chains])
+        elapsed = [0 if c.time_limit is None else c.time_limit._elapsed_steps for c in chains]
+        self._place(np.arange(len(chains)), contexts, cells, states, np.array(elapsed))
 
     def write_chains(self, chains: Sequence[EnvChain]) -> None:
         """Put each env's state into its Python env chain, which then goes on (or is pickled
@@ -131,7 +162,7 @@ class TwoDoorBatch:
         for i, chain in enumerate(chains):
             base = chain.base
             base.context = self._contexts[i].copy()
-            base.position = (int(self._x[i]), int(self._y[i]))
+            base.position = tuple(int(v) for v in divmod(int(self._cell[i]), GRID_SIZE))
             base._observation_template = np.array([0.0, 0.0, *base.context], dtype=np.float32)
             base._background = None
             chain.machine_wrapper._rm_state = int(self._q[i])
@@ -140,47 +171,29 @@ class TwoDoorBatch:
 
     def step(self, actions: np.ndarray, active: np.ndarray) -> BatchStep:
         active = np.asarray(active, dtype=bool)
-        moves = self._action_map.move_indices(action_values(np.asarray(actions)[active]))
-        x, y = self._x[active], self._y[active]
-        # TwoDoorEnv.step: one cell, staying put at the grid's edge
-        next_x, next_y = x + self._dx[moves], y + self._dy[moves]
-        off = (next_x < 0) | (next_x >= GRID_SIZE) | (next_y < 0) | (next_y >= GRID_SIZE)
-        next_x, next_y = np.where(off, x, next_x), np.where(off, y, next_y)
-        # TwoDoorLayout.label, in its order of precedence
-        doors = self._doors[active]
-        label = np.full(len(x), _NONE)
-        first, second = next_y == FIRST_DOOR_ROW, next_y == SECOND_DOOR_ROW
-        through = np.abs(next_x - np.where(first, doors[:, 0], doors[:, 1])) <= DOOR_HALF_WIDTH
-        label[first] = np.where(through[first], _DOOR1, _WALL)
-        label[second] = np.where(through[second], _DOOR2, _WALL)
-        rest = ~(first | second)
-        box = rest & self._in_box[next_x, next_y]
-        label[box] = _BOX
-        label[rest & ~box & (next_x == GOAL[0]) & (next_y == GOAL[1])] = _GOAL
-        # RewardMachineWrapper.step and TimeLimit.step
-        q = self._q[active]
+        stepped = slice(None) if active.all() else np.flatnonzero(active)
+        moves = self._action_map.move_indices(action_values(np.asarray(actions)[stepped]))
+        # TwoDoorEnv.step and its label, RewardMachineWrapper.step, TimeLimit.step
+        cells = self._moved[self._cell[stepped], moves]
+        label = self._labels[self._rows[stepped], cells]
+        q = self._q[stepped].copy()  # a slice would be a view of what is overwritten below
         q_next = self._next_state[q, label]
-        elapsed = self._elapsed[active] + 1
-        self._x[active], self._y[active], self._q[active] = next_x, next_y, q_next
-        self._elapsed[active] = elapsed
+        elapsed = self._elapsed[stepped] + 1
+        self._cell[stepped], self._q[stepped], self._elapsed[stepped] = cells, q_next, elapsed
+        self._obs[stepped, :2] = self._cell_position[cells]
+        if self.product:
+            self._obs[stepped, self._obs_q] = self._one_hot[q_next]
 
         rewards = np.zeros(self.n)
         terminated, truncated, success = (np.zeros(self.n, dtype=bool) for _ in range(3))
         transitions = np.zeros((self.n, 2), dtype=np.int64)
-        rewards[active] = self._reward[q, q_next]
-        terminated[active] = self._terminal[q_next]
-        success[active] = self._goal[q_next]
-        transitions[active, 0], transitions[active, 1] = q, q_next
+        rewards[stepped] = self._reward[q, q_next]
+        terminated[stepped] = self._terminal[q_next]
+        success[stepped] = self._goal[q_next]
+        transitions[stepped, 0], transitions[stepped, 1] = q, q_next
         if self.max_episode_steps is not None:
-            truncated[active] = elapsed >= self.max_episode_steps
-        obs = self._observations()
-        return BatchStep(obs, rewards, terminated, truncated, success, transitions)
-
-    def _observations(self) -> np.ndarray:
-        """``[x, y]`` scaled, the one-hot RM state in the product MDP, the context (float32)."""
-        position = np.stack([_SCALED_COORDINATE[self._x], _SCALED_COORDINATE[self._y]], axis=1)
-        parts = [position, self._one_hot[self._q]] if self.product else [position]
-        return np.concatenate([*parts, self._contexts.astype(np.float32)], axis=1)
+            truncated[stepped] = elapsed >= self.max_episode_steps
+        return BatchStep(self._obs.copy(), rewards, terminated, truncated, success, transitions)
 
 
 def _config(chain: EnvChain) -> tuple:
