@@ -10,6 +10,7 @@ machine noise hits both members of a pair alike).
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import statistics
 from collections.abc import Callable, Sequence
@@ -18,7 +19,24 @@ from typing import Any
 
 from omegaconf import DictConfig
 
+from rmsprl.cores import pin_threads
 from rmsprl.schema import compose_config
+
+# The cores this process may run on when the bench started (before one_core()).
+ALL_CORES = frozenset(os.sched_getaffinity(0))
+
+
+# Set (by bench/two_groups.py) for a run that must stay free to use any core.
+ANY_CORE = "RMSPRL_BENCH_ANY_CORE"
+
+
+def one_core() -> None:
+    """Run this process (every thread) on one core, the lowest it may use, unless ``ANY_CORE``
+    is set: every figure of the bench is per core (XLA's pool, left free on two cores, moves a
+    group's small operations from core to core, and spreads the large ones over both)."""
+    if not os.environ.get(ANY_CORE):
+        pin_threads({min(ALL_CORES)})
+
 
 # What a summary line looks like: ``name: value`` then, optionally, a unit and the spread.
 LINE = re.compile(r"^(?P<name>[a-z0-9_]+): (?P<value>[-+0-9.eE]+|nan)(?: .*)?$")

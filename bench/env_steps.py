@@ -20,7 +20,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from common import Figure, load_config, parse_args, print_figures, summary
+from common import Figure, load_config, one_core, parse_args, print_figures, summary
 from hydra.utils import instantiate
 
 from rmsprl.episodes import CurriculumWrapper
@@ -105,4 +105,5 @@ def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 if __name__ == "__main__":
+    one_core()
     print_figures(measure(parse()))

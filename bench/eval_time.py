@@ -14,7 +14,7 @@ import time
 from collections.abc import Sequence
 
 import torch
-from common import Figure, load_config, parse_args, print_figures, summary
+from common import Figure, load_config, one_core, parse_args, print_figures, summary
 from hydra.utils import instantiate
 
 CASES = ("two_door", "swimmer", "halfcheetah")
@@ -57,4 +57,5 @@ def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 if __name__ == "__main__":
+    one_core()
     print_figures(measure(parse()))

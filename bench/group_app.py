@@ -6,10 +6,12 @@
 What ``rmsprl.analysis.cost`` estimates with: ``python -m rmsprl -m learner=batched_sac
 'seed=range(1,N+1)' hydra/launcher=seed_groups`` at the paper's settings, RM-guided SPRL's
 teacher, built and run through ``rmsprl.build.build_group`` into a temporary folder, so that
-every part of a run counts (the curriculum wrappers, the teacher updates, the metrics rows,
-each iteration's checkpoints) but for JAX's compilation and the evaluation: the first
-iteration (which compiles) and the last one's evaluation (the only one: ``eval_every`` is
-past the end) are left out; ``bench/seed_group.py`` times the evaluation on its own. The
+every part of a run counts (the curriculum wrappers, the metrics rows, each iteration's
+checkpoints) but for JAX's compilation, the evaluation and the teacher's updates (none: the
+first ones come after K_OFFSET iterations): the first iteration (which compiles) and the
+last one's evaluation (the only one: ``eval_every`` is past the end) are left out;
+``bench/seed_group.py`` times the evaluation on its own, ``bench/teacher_update.py`` an
+update. The
 iterations are shorter than the paper's 16384 steps (Case 1 4096, Cases 2 and 3 2048), so the
 checkpoints weigh a little more per step than in a paper run.
 ``seed_group_app_steps_per_s_case<k>_n<N>`` is the group's env steps/s, all seeds counted.
@@ -23,7 +25,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import torch
-from common import Figure, load_config, parse_args, print_figures, summary
+from common import Figure, load_config, one_core, parse_args, print_figures, summary
 
 from rmsprl import run_files
 from rmsprl.build import build_group
@@ -77,4 +79,5 @@ def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 if __name__ == "__main__":
+    one_core()
     print_figures(measure(parse()))

@@ -14,10 +14,10 @@ networks, batch size and seed axis; ``--n-seeds`` seeds) and:
   lanes).
 - **the best rate of this core at those products**: each product's shape timed as a batch
   of ``lanes`` (one per seed, as the call runs them; repeated to a millisecond or more) with
-  OpenBLAS (numpy's ``matmul``), torch's ``bmm`` (one thread) and XLA (a jitted ``einsum``,
-  as configured: one thread); the fastest library per shape. The roofline is the products'
-  FLOPs over the sum of their best times: what the call would take if it did nothing but its
-  matrix products at the best rate measured for each.
+  OpenBLAS (numpy's ``matmul``), torch's ``bmm`` and XLA (a jitted ``einsum``), each on one
+  thread and the process on one core (``common.one_core``); the fastest library per shape.
+  The roofline is the products' FLOPs over the sum of their best times: what the call would
+  take if it did nothing but its matrix products at the best rate measured for each.
 - **the achieved rate**: the products' FLOPs of a training call over its measured time (the
   jitted call alone, minibatch sampling and gathering included).
 
@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 import torch
-from common import Figure, load_config, parse_args, print_figures
+from common import Figure, load_config, one_core, parse_args, print_figures
 from hydra.utils import instantiate
 
 import rmsprl  # noqa: F401  (registers the env ids)
@@ -138,9 +138,11 @@ def timed(run: Callable[[], object], min_ms: float) -> float:
 
 
 def library_times(shape: Product, lanes: int, min_ms: float) -> dict[str, float]:
-    """Seconds per product of ``shape`` with each library, ``lanes`` products per call."""
+    """Seconds per product of ``shape`` with each library, ``lanes`` products per call, each
+    library on one thread."""
     import jax
     import jax.numpy as jnp
+    from threadpoolctl import threadpool_limits
 
     rng = np.random.default_rng(0)
     count = lanes * shape.batch
@@ -155,7 +157,8 @@ def library_times(shape: Product, lanes: int, min_ms: float) -> dict[str, float]
         "torch": lambda: torch.bmm(ta, tb, out=tout),
         "xla": lambda: xla(ja, jb).block_until_ready(),
     }
-    return {name: timed(run, min_ms) / count for name, run in runs.items()}
+    with threadpool_limits(limits=1):  # OpenBLAS's threads
+        return {name: timed(run, min_ms) / count for name, run in runs.items()}
 
 
 def train_seconds(learner, min_ms: float) -> float:
@@ -221,4 +224,5 @@ def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 if __name__ == "__main__":
+    one_core()
     print_figures(measure(parse()))

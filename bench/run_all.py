@@ -1,8 +1,10 @@
 """Every benchmark of bench/, one after another in one process, then all figures together.
 
 ``make bench`` runs this; it ends with one ``name: value`` line per figure (with min/median/max
-where a figure was measured repeatedly). ``--quick`` (``make bench BENCH_ARGS=--quick``) runs
-every script on tiny budgets, to check that they run, not to measure.
+where a figure was measured repeatedly). It runs on one core (``common.one_core``; but
+``two_groups``, whose two groups get both), so that every figure is per core. ``--quick``
+(``make bench BENCH_ARGS=--quick``) runs every script on tiny budgets, to check that they run,
+not to measure.
 
     python bench/run_all.py [--quick]
 """
@@ -22,7 +24,7 @@ import seed_group
 import teacher_update
 import two_groups
 import versus_commit
-from common import print_figures
+from common import one_core, print_figures
 
 SCRIPTS = (
     teacher_update,
@@ -42,6 +44,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="tiny budgets: a smoke run")
     args = parser.parse_args()
+    one_core()
     figures = []
     start = time.perf_counter()
     for script in SCRIPTS:

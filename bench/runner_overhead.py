@@ -22,7 +22,7 @@ from collections.abc import Sequence
 
 import gymnasium as gym
 import torch
-from common import Figure, load_config, parse_args, print_figures
+from common import Figure, load_config, one_core, parse_args, print_figures
 from hydra.utils import instantiate
 
 from rmsprl.build import build_runner
@@ -96,4 +96,5 @@ def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 if __name__ == "__main__":
+    one_core()
     print_figures(measure(parse()))

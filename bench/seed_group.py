@@ -42,7 +42,7 @@ from collections.abc import Sequence
 import gymnasium as gym
 import numpy as np
 import torch
-from common import Figure, load_config, parse_args, print_figures, summary
+from common import Figure, load_config, one_core, parse_args, print_figures, summary
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
@@ -234,4 +234,5 @@ def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 if __name__ == "__main__":
+    one_core()
     print_figures(measure(parse()))

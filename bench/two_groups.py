@@ -21,7 +21,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from common import Figure, parse_args, parse_lines, print_figures, summary
+from common import ALL_CORES, ANY_CORE, Figure, parse_args, parse_lines, print_figures, summary
 
 BENCH = Path(__file__).resolve().parent
 CASES = ("two_door", "swimmer", "halfcheetah")
@@ -46,16 +46,18 @@ def side_by_side(case: str, args: argparse.Namespace, pinned: bool) -> float:
     argv += ["--eval-repeats", "0", "--sbx-cases"]
     if args.quick:
         argv += ["--learning-starts", "50"]
-    command = (
-        [sys.executable, "-c", PINNED, *argv]
-        if pinned
-        else [sys.executable, "seed_group.py", *argv]
-    )
-    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    script = [sys.executable, "-c", PINNED] if pinned else [sys.executable, "seed_group.py"]
+    env = {**os.environ, "PYTHONWARNINGS": "ignore", ANY_CORE: "" if pinned else "1"}
     runs = [
         subprocess.Popen(
-            command, cwd=BENCH, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
-        )  # fmt: skip
+            [*script, *argv],
+            cwd=BENCH,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+            preexec_fn=lambda: os.sched_setaffinity(0, ALL_CORES),  # run_all's one core undone
+        )
         for _ in range(2)
     ]
     total = 0.0
@@ -68,7 +70,7 @@ def side_by_side(case: str, args: argparse.Namespace, pinned: bool) -> float:
 
 
 def measure(args: argparse.Namespace) -> list[Figure]:
-    if len(os.sched_getaffinity(0)) < 2:
+    if len(ALL_CORES) < 2:
         print("  two groups need two cores: not measured")
         return []
     figures = []

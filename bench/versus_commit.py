@@ -26,7 +26,7 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
-from common import Figure, parse_args, parse_lines, print_figures, summary
+from common import Figure, one_core, parse_args, parse_lines, print_figures, summary
 
 REPO = Path(__file__).resolve().parent.parent
 BASE = "16e8d62"  # main before issue 36 (the seed group as Figure 2 was run)
@@ -119,4 +119,5 @@ def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 if __name__ == "__main__":
+    one_core()
     print_figures(measure(parse()))

@@ -23,7 +23,7 @@ log = logging.getLogger(__name__)
 LOCK_DIR = Path(tempfile.gettempdir()) / "rmsprl-cores"
 
 
-def _pin_threads(cores: set[int]) -> None:
+def pin_threads(cores: set[int]) -> None:
     """Every thread of this process (XLA's pool included) on ``cores``."""
     for task in Path("/proc/self/task").iterdir():
         with contextlib.suppress(ProcessLookupError, PermissionError):
@@ -48,11 +48,11 @@ def claimed_core() -> Iterator[int | None]:
             lock.close()
             continue
         try:
-            _pin_threads({core})
+            pin_threads({core})
             log.info("pinned to core %d", core)
             yield core
         finally:
-            _pin_threads(set(allowed))
+            pin_threads(set(allowed))
             lock.close()
         return
     log.info("every core is held by another group: not pinned")

@@ -41,7 +41,8 @@ def test_the_estimate_is_at_the_chosen_learners_rate(tmp_path, caplog):
     assert group.env_steps == sb3.env_steps
     rates = cost.STEPS_PER_S
     ratio = rates["sac"]["two_door"] / rates["batched_sac"]["two_door"]
-    assert group.core_hours == pytest.approx(sb3.core_hours * ratio)
+    # Case 1's groups batch their seeds in lanes of 10: a group of 3 costs one of 10
+    assert group.core_hours == pytest.approx(sb3.core_hours * ratio * 10 / 3)
     assert "with seed groups" in cost.describe("x", group)
     mine = cost.sweep_cost("two_door_rm_sprl", 3, "mine")
     assert mine.core_hours == sb3.core_hours
@@ -51,3 +52,17 @@ def test_the_estimate_is_at_the_chosen_learners_rate(tmp_path, caplog):
     out = str(tmp_path / "results")
     figures.main(["fig2", "--runs", str(runs), "--out", out, "--", "learner=batched_sac"])
     assert "core-hours with seed groups" in caplog.text
+
+
+def test_a_group_padded_to_its_lanes_costs_its_lanes():
+    """Case 1's seed groups (vmap in lanes of 10) cost their padded lanes; the MuJoCo cases'
+    (map) their seeds; settings of more than 10 seeds run as several groups."""
+    assert cost.padding("two_door", "batched_sac", 10, 10) == 1.0
+    assert cost.padding("two_door", "batched_sac", 5, 10) == 2.0
+    assert cost.padding("two_door", "batched_sac", 15, 10) == pytest.approx(20 / 15)
+    assert cost.padding("two_door", "batched_sac", 5, cost.lanes_of(["learner.lanes=5"])) == 1.0
+    assert cost.padding("halfcheetah", "batched_sac", 3, 10) == 1.0
+    assert cost.padding("two_door", "sac", 3, 10) == 1.0
+    five = cost.sweep_cost("two_door_rm_sprl", 5, "batched_sac")
+    ten = cost.sweep_cost("two_door_rm_sprl", 10, "batched_sac")
+    assert five.core_hours == pytest.approx(ten.core_hours)  # 5 seeds in lanes of 10

@@ -2,8 +2,9 @@
 cost, which ``make`` asks to be confirmed (``CONFIRM=1``) before anything starts.
 
 The estimate is env steps ÷ the learner's env steps per second on one core of the 2-core
-machine this was developed on (:data:`STEPS_PER_S`; a seed group's counts all its seeds'
-steps): an order of magnitude, not a promise. It leaves out the teachers' own optimisation.
+machine this was developed on (:data:`STEPS_PER_S`, measured at commit :data:`MEASURED_AT`; a
+seed group's counts all its seeds' steps): an order of magnitude, not a promise. It leaves out
+the teachers' own optimisation and the evaluations.
 
     python -m rmsprl.analysis.cost sweep two_door_rm_sprl --seeds 3 [learner=batched_sac]
     # exit 3 unless --confirm
@@ -15,6 +16,7 @@ import argparse
 import logging
 import math
 import sys
+from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -26,24 +28,27 @@ from rmsprl.analysis.runs import Run
 
 log = logging.getLogger(__name__)
 
-# Env steps per second on one core at each case's paper settings, per learner (the config name).
-# Case 3 was not measured: it is taken as Case 2's (the same 256 x 256 networks on MuJoCo).
+# Env steps per second on one core at each case's paper settings, per learner (the config name),
+# measured by `make bench` on this kind of machine (2 cores, one process a core) at commit
+# MEASURED_AT, the median of its repeats: SB3's and sbx's SAC by bench/sac_steps.py (one seed;
+# sbx on Case 3 by bench/seed_group.py), a seed group by bench/group_app.py (the app's runner,
+# 10 seeds, all their steps counted, the curriculum wrappers and checkpoints in; teacher updates
+# (before K_OFFSET there are none) and evaluations out: a two-door evaluation adds at most 3 %
+# in the worst case, bench/seed_group.py). Two groups side
+# by side each keep this rate, pinned to a core of their own (bench/two_groups.py).
+MEASURED_AT = "9c767f4"
 STEPS_PER_S = {
-    # SB3 SAC in the app (Case 1: 16384 steps in 33-59 s, docs/batched_sac.md and
-    # docs/results/learner_equivalence/two_door_paper/; Case 2: bench/seed_group.py, 187-205).
-    "sac": {"two_door": 300.0, "swimmer": 190.0, "halfcheetah": 190.0},
-    # sbx's SAC (Case 1: about 10 s an iteration in the app, the same folder; Case 2: the 850
-    # steps/s of its benchmark).
-    "sbx_sac": {"two_door": 1600.0, "swimmer": 850.0, "halfcheetah": 850.0},
-    # A seed group, all its seeds' steps together (Case 1: 10 seeds in the app with their
-    # evaluations, 9.2 x SB3's 278, docs/batched_sac.md; Case 2: bench/seed_group.py, 420).
-    "batched_sac": {"two_door": 2560.0, "swimmer": 420.0, "halfcheetah": 420.0},
+    "sac": {"two_door": 315.0, "swimmer": 220.0, "halfcheetah": 241.0},
+    "sbx_sac": {"two_door": 1609.0, "swimmer": 635.0, "halfcheetah": 636.0},
+    "batched_sac": {"two_door": 7012.0, "swimmer": 717.0, "halfcheetah": 576.0},
 }
 LEARNER_NAMES = {"sac": "SB3 SAC", "sbx_sac": "sbx SAC", "batched_sac": "seed groups"}
 DEFAULT_LEARNER = "sac"  # conf/config.yaml's, and the rate of a learner not measured here
 SB3_STEPS_PER_S = STEPS_PER_S[DEFAULT_LEARNER]
 # The exit code of an unconfirmed start.
 NOT_CONFIRMED = 3
+# The seeds of one group at most (hydra.launcher.max_seeds of the seed-groups launcher).
+MAX_SEEDS = 10
 
 
 @dataclass(frozen=True)
@@ -68,11 +73,32 @@ def learner_of(overrides: Sequence[str]) -> str:
     return chosen[-1] if chosen else DEFAULT_LEARNER
 
 
-def run_cost(case: str, runs: int, env_steps_per_run: int, learner: str = DEFAULT_LEARNER) -> Cost:
-    """``runs`` runs of ``env_steps_per_run`` at ``learner``'s rate (SB3's if not measured)."""
+def lanes_of(overrides: Sequence[str]) -> int:
+    """A seed group's lanes (``learner.lanes=…``, the last one wins), else the learner's."""
+    chosen = [o.split("=", 1)[1] for o in overrides if o.startswith("learner.lanes=")]
+    return int(chosen[-1]) if chosen else schema.BatchedSACConfig.lanes
+
+
+def padding(case: str, learner: str, seeds: int, lanes: int) -> float:
+    """How many seeds' work each of a setting's ``seeds`` costs: its seeds run in groups of at
+    most :data:`MAX_SEEDS`, and a case whose groups batch their seeds
+    (``case.sac.seed_axis: vmap``) pads each group to a multiple of its ``lanes``; the rates
+    are those of full groups."""
+    seed_axis = OmegaConf.load(CONF_DIR / "case" / f"{case}.yaml").sac.get("seed_axis", "map")
+    if learner != "batched_sac" or seed_axis != "vmap" or seeds < 1:
+        return 1.0
+    groups = [MAX_SEEDS] * (seeds // MAX_SEEDS) + ([seeds % MAX_SEEDS] if seeds % MAX_SEEDS else [])
+    return sum(math.ceil(g / lanes) * lanes for g in groups) / seeds
+
+
+def run_cost(
+    case: str, runs: int, env_steps_per_run: int, learner: str = DEFAULT_LEARNER, pad: float = 1.0
+) -> Cost:
+    """``runs`` runs of ``env_steps_per_run`` at ``learner``'s rate (SB3's if not measured),
+    ``pad`` times the work (:func:`padding`)."""
     rated = learner if learner in STEPS_PER_S else DEFAULT_LEARNER
     steps = runs * env_steps_per_run
-    return Cost(runs, steps, steps / STEPS_PER_S[rated][case] / 3600, learner)
+    return Cost(runs, steps, pad * steps / STEPS_PER_S[rated][case] / 3600, learner)
 
 
 def paper_steps(case: str, n_step: int | None = None, iterations: int | None = None) -> int:
@@ -88,18 +114,23 @@ def unfinished_cost(runs: Iterable[Run], overrides: Sequence[str] = ()) -> Cost:
     given = dict(o.split("=", 1) for o in overrides if "=" in o)
     n_step = int(given["runner.n_step"]) if "runner.n_step" in given else None
     iterations = int(given["runner.iterations"]) if "runner.iterations" in given else None
-    learner = learner_of(overrides)
+    learner, lanes = learner_of(overrides), lanes_of(overrides)
+    unfinished = {r.path: r for r in runs if not r.finished}.values()
+    groups = Counter((r.case, r.teacher) for r in unfinished)  # a setting's seeds: one group
     total = run_cost("two_door", 0, 0, learner)
-    for run in {r.path: r for r in runs if not r.finished}.values():
+    for run in unfinished:
         done = int(run.metrics["env_steps"].max()) if len(run.metrics) else 0
         left = max(paper_steps(run.case, n_step, iterations) - done, 0)
-        total = total + run_cost(run.case, 1, left, learner)
+        pad = padding(run.case, learner, groups[run.case, run.teacher], lanes)
+        total = total + run_cost(run.case, 1, left, learner, pad)
     return total
 
 
-def sweep_cost(sweep: str, seeds: int, learner: str = DEFAULT_LEARNER) -> Cost:
+def sweep_cost(
+    sweep: str, seeds: int, learner: str = DEFAULT_LEARNER, lanes: int | None = None
+) -> Cost:
     """The cost of a grid search of ``sweeps/`` at the paper budget, for seeds 1..``seeds``,
-    with ``learner``."""
+    with ``learner`` (and a seed group's ``lanes``, by default the learner's)."""
     cfg = schema.compose_config(config_name=sweep, return_hydra_config=True)
     case = cfg.hydra.runtime.choices.case
     params = {k: v for k, v in cfg.hydra.sweeper.params.items() if k != "seed"}
@@ -113,7 +144,9 @@ def sweep_cost(sweep: str, seeds: int, learner: str = DEFAULT_LEARNER) -> Cost:
     mean_steps = (
         sum(paper_steps(case, n) for n in n_steps) / len(n_steps) if n_steps else paper_steps(case)
     )
-    return run_cost(case, settings * seeds, int(mean_steps), learner)
+    lanes = lanes_of([]) if lanes is None else lanes
+    pad = padding(case, learner, seeds, lanes)
+    return run_cost(case, settings * seeds, int(mean_steps), learner, pad)
 
 
 def describe(what: str, cost: Cost) -> str:
@@ -153,7 +186,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     args = parser.parse_intermixed_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    cost = sweep_cost(args.name, args.seeds, learner_of(args.overrides))
+    cost = sweep_cost(args.name, args.seeds, learner_of(args.overrides), lanes_of(args.overrides))
     return 0 if confirmed(f"sweep-{args.name}", cost, args.confirm) else NOT_CONFIRMED
 
 
