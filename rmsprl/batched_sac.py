@@ -1,10 +1,13 @@
 """SAC for the seeds of one setting in lockstep: one learner, ``n_seeds`` independent SACs.
 
 Every seed of a setting takes the same number of env steps per iteration, so the seeds can
-share each call: one jitted action call for all seeds' observations, one jitted, ``vmap``-ped
-training call for all seeds' networks. Nothing of the algorithm changes: each seed is one SAC
-on one env, with its own replay buffer, its own random stream and SB3's update-to-data ratio.
-Parameters, optimiser states and entropy coefficients are stacked over a leading seed axis.
+share each call: one jitted action call for all seeds' observations (which also writes the
+step stored before it), one jitted training call for all seeds' networks (which draws and
+gathers their minibatches itself). Nothing of the algorithm changes: each seed is one SAC on
+one env, with its own replay buffer, its own random stream and SB3's update-to-data ratio.
+Parameters, optimiser states, entropy coefficients and replay buffers are stacked over a
+leading seed axis; with ``seed_axis="map"`` each network and each Adam moment is one flat
+vector (:class:`_Flat`).
 
 What follows SB3's SAC (``stable_baselines3/sac/sac.py``, ``sac/policies.py``,
 ``common/buffers.py``), piece by piece:
@@ -23,6 +26,7 @@ What follows SB3's SAC (``stable_baselines3/sac/sac.py``, ``sac/policies.py``,
 - **Replay buffer** (``ReplayBuffer``): a ring of ``buffer_size`` transitions, minibatches drawn
   uniformly with replacement from the filled part; a truncated step stores the final
   observation as its next observation and ``done = terminated`` (``handle_timeout_termination``).
+  It is one JAX array of rows, written in place by the jitted calls (donated).
 - **Update** (``SAC.train``), per gradient step: the entropy-coefficient loss
   -(log α · (log π + target_entropy)).mean() with α taken before its own step; the critic
   target r + (1 - done) γ (min target-Q(s', a') - α log π(a'|s')); the critic loss
@@ -36,10 +40,10 @@ What follows SB3's SAC (``stable_baselines3/sac/sac.py``, ``sac/policies.py``,
 
 Each seed's random stream comes from its own seed alone (``PRNGKey(seed)``, split into an
 initialisation key and the action, training and evaluation keys), so seed 3 draws the same
-random numbers in a group of 10 as in a group of 5 or alone. With ``seed_axis="map"`` it also
-learns bit-identically in any group; with ``seed_axis="vmap"`` (the default, ≈25% faster
-training) XLA may round a batched reduction differently for another group width, so seed 3 in
-a group of 10 agrees with seed 3 in a group of 5 to float rounding only (``_over_seeds``).
+random numbers in a group of 10 as in a group of 5 or alone, and learns bit-identically in
+any group: with ``seed_axis="map"`` every seed runs one compiled per-seed body, with
+``seed_axis="vmap"`` (faster where the networks are small) every group is padded to a
+multiple of ``lanes`` and runs one compiled program of that width (``_over_seeds``).
 
 :meth:`state_dict` holds everything that changes (parameters, targets, optimiser states, α,
 buffers, positions, keys, step counters); a learner restored with :meth:`load_state_dict`
