@@ -37,8 +37,9 @@ TRIALS ?= 20
 SEEDS ?= 3
 # joblib: runs at once (-1: one per core).
 JOBS ?= -1
-# seed_groups: seed groups at once, each in its own process.
-GROUP_JOBS ?= 1
+# seed_groups: seed groups at once, each in its own process pinned to a core (one per core;
+# what the paper-budget targets' wall-time estimates assume).
+GROUP_JOBS ?= $(shell nproc 2>/dev/null || echo 1)
 # slurm: sbatch's partition (null: the cluster's default), time limit in minutes, CPUs per run
 # and memory per run in GB.
 PARTITION ?= null

@@ -2,7 +2,7 @@
 
     python bench/seed_group.py [two_door] [swimmer] [halfcheetah] [--n-seeds 10]
                                [--steps 2000] [--repeats 3] [--sbx-cases halfcheetah ...]
-                               [--eval-repeats 3] [--quick]
+                               [--eval-repeats 3] [--group OVERRIDE ...] [--quick]
 
 Each case (all three by default) with its paper settings, as the app builds them: the group is
 ``learner=batched_sac`` (the case's networks, batch size, ``train_freq`` and seed axis: Case 1,
@@ -17,7 +17,8 @@ all seeds. SB3's SAC (``learner=sac``) and, on ``--sbx-cases``, sbx's (``learner
 what a user would run instead: one seed a process, 8 gradient steps a call) run one seed with
 the same settings. Each measurement first runs the random-action phase and a few training
 calls (not timed: JAX compiles there), then times ``--steps`` steps per seed; the group and the
-one-seed learners alternate ``--repeats`` times.
+one-seed learners alternate ``--repeats`` times. ``--group`` overrides the group's config
+(``--group learner.seed_axis=vmap``: the other seed axis).
 
 ``seed_group_speedup_case<k>_n<N>`` is the median of the per-pair ratios of the group's
 aggregate steps/s (N seeds' steps) to SB3's one-seed steps/s, ``seed_group_over_sbx_case<k>``
@@ -62,7 +63,8 @@ LABELS = {"two_door": "case1", "swimmer": "case2", "halfcheetah": "case3"}
 
 def config(args: argparse.Namespace, case: str, learner: str) -> DictConfig:
     starts = f"learner.learning_starts={args.learning_starts}"
-    return load_config(f"case={case}", "budget=paper", f"learner={learner}", starts)
+    extra = args.group if learner == "batched_sac" else []
+    return load_config(f"case={case}", "budget=paper", f"learner={learner}", starts, *extra)
 
 
 def one_seed_steps_per_second(
@@ -229,6 +231,13 @@ def eval_share(args: argparse.Namespace, group, group_rates: Sequence[float]) ->
 def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
     def sbx_cases(parser: argparse.ArgumentParser) -> None:
         parser.add_argument("--sbx-cases", nargs="*", default=["halfcheetah"])
+        parser.add_argument(
+            "--group",
+            nargs="*",
+            default=[],
+            metavar="OVERRIDE",
+            help="overrides of the group's config, e.g. learner.seed_axis=vmap",
+        )
 
     return parse_args(__doc__, argv, FULL, QUICK, cases=CASES, extra=sbx_cases)
 

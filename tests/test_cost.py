@@ -66,3 +66,23 @@ def test_a_group_padded_to_its_lanes_costs_its_lanes():
     five = cost.sweep_cost("two_door_rm_sprl", 5, "batched_sac")
     ten = cost.sweep_cost("two_door_rm_sprl", 10, "batched_sac")
     assert five.core_hours == pytest.approx(ten.core_hours)  # 5 seeds in lanes of 10
+
+
+def test_wall_time_is_bounded_by_the_runs_or_groups_that_run_at_once(tmp_path):
+    """On many cores a figure's seed groups, not its runs, bound the wall time: 2 settings of 15
+    seeds are 30 runs but 4 groups (10 + 5 each), so 16 cores do no better than 4."""
+
+    def run(teacher, seed):
+        metrics = pd.DataFrame({"env_steps": []})
+        return Run("halfcheetah", teacher, seed, tmp_path / f"{teacher}{seed}", "missing", metrics)
+
+    runs = [run(t, s) for t in ("rm_sprl", "spdl") for s in range(1, 16)]
+    group = cost.unfinished_cost(runs, ["learner=batched_sac"])
+    assert group.runs == 30 and group.parallel == 4
+    assert group.wall_hours(2) == pytest.approx(group.core_hours / 2)
+    assert group.wall_hours(16) == pytest.approx(group.core_hours / 4)
+    sb3 = cost.unfinished_cost(runs)
+    assert sb3.parallel == 30 and sb3.wall_hours(16) == pytest.approx(sb3.core_hours / 16)
+    assert "h on 16, one group a core" in cost.describe("x", group)
+    sweep = cost.sweep_cost("two_door_rm_sprl", 12, "batched_sac")  # 192 settings, 2 groups each
+    assert sweep.parallel == 192 * 2 and sweep.runs == 192 * 12

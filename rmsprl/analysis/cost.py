@@ -18,7 +18,7 @@ import math
 import sys
 from collections import Counter
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
@@ -29,18 +29,18 @@ from rmsprl.analysis.runs import Run
 log = logging.getLogger(__name__)
 
 # Env steps per second on one core at each case's paper settings, per learner (the config name),
-# measured by `make bench` on this kind of machine (2 cores, one process a core) at commit
-# MEASURED_AT, the median of its repeats: SB3's and sbx's SAC by bench/sac_steps.py (one seed;
-# sbx on Case 3 by bench/seed_group.py), a seed group by bench/group_app.py (the app's runner,
-# 10 seeds, all their steps counted, the curriculum wrappers and checkpoints in; teacher updates
-# (before K_OFFSET there are none) and evaluations out: a two-door evaluation adds at most 3 %
-# in the worst case, bench/seed_group.py). Two groups side
-# by side each keep this rate, pinned to a core of their own (bench/two_groups.py).
-MEASURED_AT = "9c767f4"
+# measured on this kind of machine (2 cores, one process a core, nothing else running) at commit
+# MEASURED_AT, the median of their repeats (docs/batched_sac.md, "Speed"): SB3's and sbx's SAC by
+# bench/sac_steps.py (one seed; sbx on Case 3 by bench/seed_group.py), a seed group by
+# bench/group_app.py (the app's runner, 10 seeds, all their steps counted, the curriculum
+# wrappers and checkpoints in; teacher updates (before K_OFFSET there are none) and evaluations
+# out: a two-door evaluation adds at most 3.5 % in the worst case, bench/seed_group.py). Two
+# groups side by side each keep this rate, pinned to a core of their own (bench/two_groups.py).
+MEASURED_AT = "7f38579"
 STEPS_PER_S = {
-    "sac": {"two_door": 315.0, "swimmer": 220.0, "halfcheetah": 241.0},
-    "sbx_sac": {"two_door": 1609.0, "swimmer": 635.0, "halfcheetah": 636.0},
-    "batched_sac": {"two_door": 7012.0, "swimmer": 717.0, "halfcheetah": 576.0},
+    "sac": {"two_door": 407.0, "swimmer": 256.0, "halfcheetah": 225.0},
+    "sbx_sac": {"two_door": 2268.0, "swimmer": 443.0, "halfcheetah": 548.0},
+    "batched_sac": {"two_door": 6823.0, "swimmer": 629.0, "halfcheetah": 577.0},
 }
 LEARNER_NAMES = {"sac": "SB3 SAC", "sbx_sac": "sbx SAC", "batched_sac": "seed groups"}
 DEFAULT_LEARNER = "sac"  # conf/config.yaml's, and the rate of a learner not measured here
@@ -57,6 +57,7 @@ class Cost:
     env_steps: int
     core_hours: float
     learner: str = DEFAULT_LEARNER  # whose measured rate the core-hours are at
+    processes: int | None = None  # how many can run at once (a seed group is one); None: runs
 
     def __add__(self, other: Cost) -> Cost:
         return Cost(
@@ -64,7 +65,18 @@ class Cost:
             self.env_steps + other.env_steps,
             self.core_hours + other.core_hours,
             self.learner,
+            self.parallel + other.parallel,
         )
+
+    @property
+    def parallel(self) -> int:
+        """The runs or seed groups that can run at once, one a core."""
+        return self.runs if self.processes is None else self.processes
+
+    def wall_hours(self, cores: int) -> float:
+        """Hours on ``cores`` cores, one run or group a core, the work evenly spread: no faster
+        than the core-hours over the number of runs or groups that can run at once."""
+        return self.core_hours / max(1, min(cores, self.parallel))
 
 
 def learner_of(overrides: Sequence[str]) -> str:
@@ -79,6 +91,11 @@ def lanes_of(overrides: Sequence[str]) -> int:
     return int(chosen[-1]) if chosen else schema.BatchedSACConfig.lanes
 
 
+def group_sizes(seeds: int) -> list[int]:
+    """The seed groups of a setting's ``seeds``: of at most :data:`MAX_SEEDS` each."""
+    return [MAX_SEEDS] * (seeds // MAX_SEEDS) + ([seeds % MAX_SEEDS] if seeds % MAX_SEEDS else [])
+
+
 def padding(case: str, learner: str, seeds: int, lanes: int) -> float:
     """How many seeds' work each of a setting's ``seeds`` costs: its seeds run in groups of at
     most :data:`MAX_SEEDS`, and a case whose groups batch their seeds
@@ -87,18 +104,31 @@ def padding(case: str, learner: str, seeds: int, lanes: int) -> float:
     seed_axis = OmegaConf.load(CONF_DIR / "case" / f"{case}.yaml").sac.get("seed_axis", "map")
     if learner != "batched_sac" or seed_axis != "vmap" or seeds < 1:
         return 1.0
-    groups = [MAX_SEEDS] * (seeds // MAX_SEEDS) + ([seeds % MAX_SEEDS] if seeds % MAX_SEEDS else [])
-    return sum(math.ceil(g / lanes) * lanes for g in groups) / seeds
+    return sum(math.ceil(g / lanes) * lanes for g in group_sizes(seeds)) / seeds
 
 
 def run_cost(
-    case: str, runs: int, env_steps_per_run: int, learner: str = DEFAULT_LEARNER, pad: float = 1.0
+    case: str,
+    runs: int,
+    env_steps_per_run: int,
+    learner: str = DEFAULT_LEARNER,
+    pad: float = 1.0,
+    processes: int | None = None,
 ) -> Cost:
     """``runs`` runs of ``env_steps_per_run`` at ``learner``'s rate (SB3's if not measured),
-    ``pad`` times the work (:func:`padding`)."""
+    ``pad`` times the work (:func:`padding`), as ``processes`` at once (by default ``runs``)."""
     rated = learner if learner in STEPS_PER_S else DEFAULT_LEARNER
     steps = runs * env_steps_per_run
-    return Cost(runs, steps, pad * steps / STEPS_PER_S[rated][case] / 3600, learner)
+    hours = pad * steps / STEPS_PER_S[rated][case] / 3600
+    return Cost(runs, steps, hours, learner, runs if processes is None else processes)
+
+
+def processes_of(learner: str, seeds_per_setting: Iterable[int]) -> int:
+    """How many processes the settings' seeds run as: a seed group per :func:`group_sizes`
+    with ``batched_sac``, else one per run."""
+    if learner != "batched_sac":
+        return sum(seeds_per_setting)
+    return sum(len(group_sizes(n)) for n in seeds_per_setting)
 
 
 def paper_steps(case: str, n_step: int | None = None, iterations: int | None = None) -> int:
@@ -123,7 +153,7 @@ def unfinished_cost(runs: Iterable[Run], overrides: Sequence[str] = ()) -> Cost:
         left = max(paper_steps(run.case, n_step, iterations) - done, 0)
         pad = padding(run.case, learner, groups[run.case, run.teacher], lanes)
         total = total + run_cost(run.case, 1, left, learner, pad)
-    return total
+    return replace(total, processes=processes_of(learner, groups.values()))
 
 
 def sweep_cost(
@@ -146,16 +176,21 @@ def sweep_cost(
     )
     lanes = lanes_of([]) if lanes is None else lanes
     pad = padding(case, learner, seeds, lanes)
-    return run_cost(case, settings * seeds, int(mean_steps), learner, pad)
+    processes = processes_of(learner, [seeds] * settings)
+    return run_cost(case, settings * seeds, int(mean_steps), learner, pad, processes)
 
 
 def describe(what: str, cost: Cost) -> str:
     return (
         f"{what}: {cost.runs} runs at the paper budget, {cost.env_steps / 1e6:,.0f} M env steps, "
         f"about {cost.core_hours:,.0f} core-hours with {_rated(cost.learner)} on this "
-        f"kind of machine ({cost.core_hours / 2:,.0f} h on 2 cores, "
-        f"{cost.core_hours / 16:,.0f} h on 16)"
+        f"kind of machine ({cost.wall_hours(2):,.0f} h on 2 cores, "
+        f"{cost.wall_hours(16):,.0f} h on 16, one {_unit(cost.learner)} a core)"
     )
+
+
+def _unit(learner: str) -> str:
+    return "group" if learner == "batched_sac" else "run"
 
 
 def _rated(learner: str) -> str:
