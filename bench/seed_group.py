@@ -229,7 +229,7 @@ def eval_share(args: argparse.Namespace, group, group_rates: Sequence[float]) ->
 
 
 def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
-    def sbx_cases(parser: argparse.ArgumentParser) -> None:
+    def options(parser: argparse.ArgumentParser) -> None:
         parser.add_argument("--sbx-cases", nargs="*", default=["halfcheetah"])
         parser.add_argument(
             "--group",
@@ -239,7 +239,7 @@ def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
             help="overrides of the group's config, e.g. learner.seed_axis=vmap",
         )
 
-    return parse_args(__doc__, argv, FULL, QUICK, cases=CASES, extra=sbx_cases)
+    return parse_args(__doc__, argv, FULL, QUICK, cases=CASES, extra=options)
 
 
 if __name__ == "__main__":

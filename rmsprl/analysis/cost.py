@@ -13,6 +13,7 @@ the teachers' own optimisation and the evaluations.
 from __future__ import annotations
 
 import argparse
+import functools
 import logging
 import math
 import sys
@@ -23,6 +24,7 @@ from dataclasses import dataclass, replace
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
 
+from hydra_plugins.rmsprl_seed_groups.seed_groups_launcher import SeedGroupsLauncherConf
 from rmsprl import CONF_DIR, schema
 from rmsprl.analysis.runs import Run
 
@@ -47,8 +49,8 @@ DEFAULT_LEARNER = "sac"  # conf/config.yaml's, and the rate of a learner not mea
 SB3_STEPS_PER_S = STEPS_PER_S[DEFAULT_LEARNER]
 # The exit code of an unconfirmed start.
 NOT_CONFIRMED = 3
-# The seeds of one group at most (hydra.launcher.max_seeds of the seed-groups launcher).
-MAX_SEEDS = 10
+# The seeds of one group at most (the seed-groups launcher's default hydra.launcher.max_seeds).
+MAX_SEEDS = SeedGroupsLauncherConf.max_seeds
 
 
 @dataclass(frozen=True)
@@ -57,7 +59,7 @@ class Cost:
     env_steps: int
     core_hours: float
     learner: str = DEFAULT_LEARNER  # whose measured rate the core-hours are at
-    processes: int | None = None  # how many can run at once (a seed group is one); None: runs
+    parallel: int = 0  # the runs or seed groups that can run at once, one a core
 
     def __add__(self, other: Cost) -> Cost:
         return Cost(
@@ -67,11 +69,6 @@ class Cost:
             self.learner,
             self.parallel + other.parallel,
         )
-
-    @property
-    def parallel(self) -> int:
-        """The runs or seed groups that can run at once, one a core."""
-        return self.runs if self.processes is None else self.processes
 
     def wall_hours(self, cores: int) -> float:
         """Hours on ``cores`` cores, one run or group a core, the work evenly spread: no faster
@@ -101,10 +98,14 @@ def padding(case: str, learner: str, seeds: int, lanes: int) -> float:
     most :data:`MAX_SEEDS`, and a case whose groups batch their seeds
     (``case.sac.seed_axis: vmap``) pads each group to a multiple of its ``lanes``; the rates
     are those of full groups."""
-    seed_axis = OmegaConf.load(CONF_DIR / "case" / f"{case}.yaml").sac.get("seed_axis", "map")
-    if learner != "batched_sac" or seed_axis != "vmap" or seeds < 1:
+    if learner != "batched_sac" or _seed_axis(case) != "vmap" or seeds < 1:
         return 1.0
     return sum(math.ceil(g / lanes) * lanes for g in group_sizes(seeds)) / seeds
+
+
+@functools.cache
+def _seed_axis(case: str) -> str:
+    return OmegaConf.load(CONF_DIR / "case" / f"{case}.yaml").sac.get("seed_axis", "map")
 
 
 def run_cost(
@@ -113,14 +114,14 @@ def run_cost(
     env_steps_per_run: int,
     learner: str = DEFAULT_LEARNER,
     pad: float = 1.0,
-    processes: int | None = None,
+    parallel: int | None = None,
 ) -> Cost:
     """``runs`` runs of ``env_steps_per_run`` at ``learner``'s rate (SB3's if not measured),
-    ``pad`` times the work (:func:`padding`), as ``processes`` at once (by default ``runs``)."""
+    ``pad`` times the work (:func:`padding`), ``parallel`` of them at once (by default all)."""
     rated = learner if learner in STEPS_PER_S else DEFAULT_LEARNER
     steps = runs * env_steps_per_run
     hours = pad * steps / STEPS_PER_S[rated][case] / 3600
-    return Cost(runs, steps, hours, learner, runs if processes is None else processes)
+    return Cost(runs, steps, hours, learner, runs if parallel is None else parallel)
 
 
 def processes_of(learner: str, seeds_per_setting: Iterable[int]) -> int:
@@ -153,7 +154,7 @@ def unfinished_cost(runs: Iterable[Run], overrides: Sequence[str] = ()) -> Cost:
         left = max(paper_steps(run.case, n_step, iterations) - done, 0)
         pad = padding(run.case, learner, groups[run.case, run.teacher], lanes)
         total = total + run_cost(run.case, 1, left, learner, pad)
-    return replace(total, processes=processes_of(learner, groups.values()))
+    return replace(total, parallel=processes_of(learner, groups.values()))
 
 
 def sweep_cost(
