@@ -31,7 +31,7 @@ def test_the_committed_figure_2_report_rebuilds_from_its_runs(tmp_path, monkeypa
     committed = (REPO / FIG2_PAPER / "fig2.md").read_text()
     assert without_provenance(text) == without_provenance(committed)
     tables = sorted(p.name for p in (REPO / FIG2_PAPER).glob("fig2*.csv"))
-    assert tables == sorted(p.name for p in tmp_path.glob("fig2*.csv")) and len(tables) == 5
+    assert tables == sorted(p.name for p in tmp_path.glob("fig2*.csv")) and len(tables) == 6
     for name in tables:  # to 1e-9: a numpy release may move a float's last digit
         rebuilt, kept = (pd.read_csv(d / name) for d in (tmp_path, REPO / FIG2_PAPER))
         pd.testing.assert_frame_equal(rebuilt, kept, check_exact=False, rtol=1e-9, obj=name)

@@ -3,6 +3,7 @@ products, the report."""
 
 from __future__ import annotations
 
+import math
 import re
 import shlex
 from pathlib import Path
@@ -18,8 +19,7 @@ from rmsprl import CONF_DIR
 from rmsprl.analysis import figures, plots, stats
 from rmsprl.analysis.figures import EXPERIMENTS, Experiment, main, make_products
 from rmsprl.analysis.launch import launch_runs, run_command
-from rmsprl.analysis.runs import find_runs, run_target, seed_quantiles
-from rmsprl.analysis.stats import welch_tests
+from rmsprl.analysis.runs import final_values, find_runs, run_target, seed_quantiles
 from rmsprl.run_files import FINISHED, INCOMPLETE, run_directory, write_marker
 
 
@@ -61,7 +61,7 @@ def curve_rows(successes: list[float | None], returns: list[float | None], dim: 
     ]
 
 
-def test_quantiles_finals_and_welch_use_finished_runs_only(tmp_path):
+def test_quantiles_and_finals_use_finished_runs_only(tmp_path):
     values = {1: [0.0, 0.2, 0.4], 2: [0.0, 0.4, 0.8], 3: [0.0, 0.6, 0.5]}
     for seed, s in values.items():
         write_run(tmp_path, "two_door", "rm_sprl", seed, curve_rows([None, s[1], s[2]], s))
@@ -84,18 +84,10 @@ def test_quantiles_finals_and_welch_use_finished_runs_only(tmp_path):
     assert rm.loc[3, "n"] == 3
     assert "spdl" not in set(q.teacher)
 
-    results = {
-        r.teacher: r
-        for r in welch_tests({"rm_sprl": list(finals), "d": [0.1, 0.3, 0.2]}, "rm_sprl")
-    }
-    expected = scipy_stats.ttest_ind(finals, [0.1, 0.3, 0.2], equal_var=False)
-    assert results["d"].t == pytest.approx(expected.statistic)
-    assert results["d"].p == pytest.approx(expected.pvalue)
-    assert results["rm_sprl"].note == "reference"
-    same = welch_tests({"rm_sprl": [0.0, 0.0], "x": [0.0, 0.0], "y": [1.0]}, "rm_sprl")
-    assert [r.note for r in same] == ["reference", "equal", "fewer than 2 seeds"]
-    no_reference = welch_tests({"x": [0.1, 0.2], "y": [0.3]}, "rm_sprl")
-    assert [r.note for r in no_reference] == ["fewer than 2 seeds of the reference"] * 2
+    assert final_values(runs, "eval_success") == {
+        "rm_sprl": list(finals),
+        "default": [0.1, 0.3, 0.2],
+    }  # the unfinished SPDL run is left out
 
 
 def test_a_report_without_finished_self_paced_runs_says_so(tmp_path):
@@ -108,8 +100,8 @@ def test_a_report_without_finished_self_paced_runs_says_so(tmp_path):
     assert "No run of SPDL, Intermediate SPRL, RM-guided SPRL" in section
     curricula = pd.read_csv(tmp_path / "out" / "fig2_curricula.csv")
     assert curricula.empty and "final KL to target (median)" in curricula.columns
-    welch = pd.read_csv(tmp_path / "out" / "fig2_welch.csv")
-    assert set(welch.note) == {"fewer than 2 seeds of the reference"}
+    tests = pd.read_csv(tmp_path / "out" / "fig2_final_tests.csv")  # no reference: no test
+    assert tests.empty and "p (Holm)" in tests.columns
 
 
 def test_tables_4_and_5_list_every_seed(tmp_path):
@@ -146,7 +138,7 @@ def test_make_target_launches_its_runs_then_reuses_them(tmp_path, monkeypatch):
         "A small comparison, two-door",
         ("two_door",),
         ("rm_sprl", "default"),
-        (figures.curves, figures.curricula, figures.curriculum_summary, figures.welch),
+        (figures.curves, figures.curricula, figures.curriculum_summary, figures.final_tests),
         x="env_steps",
     )
     monkeypatch.setitem(EXPERIMENTS, "small", small)
@@ -156,7 +148,13 @@ def test_make_target_launches_its_runs_then_reuses_them(tmp_path, monkeypatch):
     found = find_runs(runs, "two_door", small.teachers, "quick", [1, 2], TINY)
     assert [r.status for r in found] == [FINISHED] * 4
     assert all(r.commit for r in found)  # each run's provenance.json
-    for name in ("small.png", "small_curricula.png", "small_welch.csv", "small.md", "README.md"):
+    for name in (
+        "small.png",
+        "small_curricula.png",
+        "small_final_tests.csv",
+        "small.md",
+        "README.md",
+    ):
         assert (out / name).stat().st_size > 0
     report = (out / "README.md").read_text()
     assert "budget `quick`" in report and "seeds 1, 2" in report
@@ -167,9 +165,9 @@ def test_make_target_launches_its_runs_then_reuses_them(tmp_path, monkeypatch):
     assert summary.loc["Default", "reached KL ≤ 0.01 (seeds)"] == 2  # it samples the target
     assert summary.loc["Default", "at iteration (median)"] == 1
     assert summary.loc["Default", "final mean (median)"] == "(2.00, 2.00)"
-    welch = pd.read_csv(out / "small_welch.csv")
-    assert set(welch.method) == {"RM-guided SPRL", "Default"}
-    assert set(welch.metric) == {"eval_success", "eval_return"}
+    tests = pd.read_csv(out / "small_final_tests.csv")
+    assert set(tests.reference) == {"RM-guided SPRL"} and set(tests.method) == {"Default"}
+    assert set(tests.metric) == {"eval_success", "eval_return"}
 
     stamps = {r.path: (r.path / "metrics.csv").stat().st_mtime_ns for r in found}
     assert main([*argv, "--", *TINY]) == 0
@@ -339,9 +337,9 @@ def test_interquartile_mean_bootstrap_and_time_to_a_level():
     assert np.isnan(stats.first_at_or_above([1, 2], [nan, 0.5], 0.9))
     assert stats.median_reached([3, 1, nan]) == 3  # the never-reached seed counts as last
     assert stats.median_reached([1, nan, nan]) == np.inf
-    assert stats.sooner_test([1, 2, 3, 4], [5, 6, nan, nan]) < 0.05
-    assert stats.sooner_test([5, 6, nan, nan], [1, 2, 3, 4]) > 0.5
-    assert np.isnan(stats.sooner_test([nan, nan], [nan]))
+    assert stats.reach_time_test([1, 2, 3, 4], [5, 6, nan, nan], "less") < 0.05
+    assert stats.reach_time_test([5, 6, nan, nan], [1, 2, 3, 4], "less") > 0.5
+    assert np.isnan(stats.reach_time_test([nan, nan], [nan]))
 
 
 def success_rows(reach: int | None, iterations: int = 6) -> list[dict]:
@@ -353,9 +351,11 @@ def success_rows(reach: int | None, iterations: int = 6) -> list[dict]:
 @pytest.mark.parametrize(
     ("seeds", "other_reach", "verdict"),
     [
-        (4, 4, "**Agrees**: RM-guided SPRL is first (median iteration 2)"),
-        (3, 4, "**Agrees on the medians only**"),  # 3 against 3: the smallest p is 0.05
-        (3, 2, "as soon or sooner. Whether sooner than RM-guided SPRL"),
+        # 5 against 5: the smallest one-sided p is 1/252, × 6 comparisons (Holm) 0.024
+        (5, 4, "**Agrees**: RM-guided SPRL (median iteration 2) is significantly sooner than each"),
+        # 4 against 4: the smallest p is 1/70, × 6 = 0.086: never significant across the family
+        (4, 4, "**Inconclusive**: RM-guided SPRL (median iteration 2) is not told apart from"),
+        (3, 2, "**Inconclusive**: RM-guided SPRL (median iteration 2) is not told apart from"),
     ],
 )
 def test_figure2_milestones_intervals_and_the_paper(tmp_path, seeds, other_reach, verdict):
@@ -382,10 +382,16 @@ def test_figure2_milestones_intervals_and_the_paper(tmp_path, seeds, other_reach
     final = pd.read_csv(out / "fig2_final.csv")
     rm = final[(final.method == "RM-guided SPRL") & (final.metric == "eval_success")].iloc[0]
     assert (rm.seeds, rm.IQM, rm["95 % CI low"], rm["95 % CI high"]) == (seeds, 1.0, 1.0, 1.0)
-    sooner = pd.read_csv(out / "fig2_sooner.csv").set_index("method")
-    assert sooner.loc["Default", "RM-guided sooner?"] == (
-        "sooner (p < 0.05)" if seeds == 4 else "not shown"
+    sooner = pd.read_csv(out / "fig2_sooner.csv").set_index(["reference", "method"])
+    rm_default = sooner.loc[("RM-guided SPRL", "Default")]
+    assert rm_default["shift, method − reference (M env steps)"] == np.inf  # never reached
+    assert rm_default["p (method later)"] == pytest.approx(1 / math.comb(2 * seeds, seeds))
+    assert rm_default["p (method later, Holm)"] == pytest.approx(6 / math.comb(2 * seeds, seeds))
+    assert rm_default["method vs reference"] == (
+        "reference sooner" if seeds == 5 else "no significant difference"
     )
+    references = set(sooner.index.get_level_values("reference"))
+    assert references == {"RM-guided SPRL", figures.METHODS["rm_sprl_published"]}
     assert "Beside the paper" in text and "published code, Intermediate SPRL" in text
     assert verdict in text
     curricula = pd.read_csv(out / "fig2_curricula.csv")  # the self-paced methods only
@@ -395,22 +401,32 @@ def test_figure2_milestones_intervals_and_the_paper(tmp_path, seeds, other_reach
 @pytest.mark.parametrize(
     ("spdl_reach", "verdict"),
     [
-        ([1, 2, 3, 4], "SPDL p = 0.014; significant (p < 0.05) for SPDL."),
-        ([4, 5, 6, 7], "SPDL p = 0.23; none significant (p ≥ 0.05) on these seeds."),
+        # SPDL sooner on every seed: one-sided p 1/70, Holm across the 2 comparisons 0.029
+        (
+            [1, 2, 3, 4],
+            "**Disagrees**: significantly sooner than RM-guided SPRL (median iteration 6.5): "
+            "SPDL (median 2.5, shift -4 [-7, -1], Holm p = 0.029)",
+        ),
+        # a median one iteration ahead on 4 seeds is a tie, not a reversal
+        (
+            [4, 5, 6, 7],
+            "**Inconclusive**: RM-guided SPRL (median iteration 6.5) is significantly sooner "
+            "than Default; not told apart from SPDL (median 5.5, shift -1 [-4, +2], Holm p = 0.89)",
+        ),
     ],
 )
-def test_a_method_ahead_of_rm_guided_is_tested_for_being_sooner(spdl_reach, verdict):
-    """A median ahead of RM-guided SPRL's disagrees with the paper; whether it is significantly
-    sooner (one-sided Mann–Whitney over the seeds) is said beside it, so that a tie on a few
-    seeds does not read as a reversal."""
+def test_a_verdict_disagrees_only_where_the_data_contradict_the_claim(spdl_reach, verdict):
+    """A method ahead of RM-guided SPRL disagrees with the paper only where it is significantly
+    sooner (one-sided Mann–Whitney, Holm across the comparisons); a median ahead on a few seeds
+    is inconclusive, with the Hodges–Lehmann shift and its interval beside it."""
     reached = {
         "rm_sprl": np.array([5.0, 6.0, 7.0, 8.0]),
         "spdl": np.array(spdl_reach, dtype=float),
-        "default": np.array([np.nan] * 4),
+        "default": np.array([np.inf] * 4),
     }
     text = figures._verdict("rm_sprl", reached)
-    assert text.startswith("**Disagrees**: RM-guided SPRL's median is iteration 6.5, and SPDL")
-    assert text.endswith(verdict)
+    assert text.startswith(verdict)
+    assert "Holm across the 2 comparisons" in text
 
 
 @pytest.mark.parametrize(

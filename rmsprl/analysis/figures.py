@@ -6,8 +6,9 @@ arguments after ``--`` go to it), waits for them, and then reads every run back,
 across seeds (median and interquartile range) and writes, under ``results/<budget>/``:
 
 - ``<experiment>*.png``: the figures;
-- ``<experiment>.md``: the experiment's section — figures, tables, Welch's t-tests between
-  RM-guided SPRL and every other method on the final performance, and which runs it used;
+- ``<experiment>.md``: the experiment's section — figures, tables, the tests of RM-guided SPRL
+  (as corrected and as published) against every other method (:mod:`~rmsprl.analysis.comparisons`),
+  the verdicts on the paper's claims, and which runs it used;
 - ``README.md``: the report page, every experiment done so far with the budget, the seeds and
   the commit they came from.
 
@@ -38,6 +39,16 @@ import pandas as pd
 
 from rmsprl import CONF_DIR
 from rmsprl.analysis import plots
+from rmsprl.analysis.comparisons import (
+    ALPHA,
+    Comparison,
+    Family,
+    compare,
+    comparison_table,
+    families,
+    mean_effect,
+    rank_effect,
+)
 from rmsprl.analysis.cost import NOT_CONFIRMED, confirmed, unfinished_cost
 from rmsprl.analysis.launch import launch_runs
 from rmsprl.analysis.markdown import bullet_list, image, link, markdown_table, section
@@ -50,8 +61,6 @@ from rmsprl.analysis.stats import (
     interquartile_mean,
     median_reached,
     nan_median,
-    sooner_test,
-    welch_tests,
 )
 from rmsprl.provenance import git_commit
 from rmsprl.run_files import saved_learner
@@ -61,7 +70,10 @@ log = logging.getLogger(__name__)
 # Where the app's runs are (conf/config.yaml's hydra.sweep.dir), relative to where it runs.
 DEFAULT_RUNS = Path("outputs")
 
-REFERENCE = "rm_sprl"
+# The paper's method, as corrected here and as the published code ran it: each is compared
+# with every other method (the claims are about the paper's method, which made its numbers with
+# the published estimator).
+REFERENCES = ("rm_sprl", "rm_sprl_published")
 METHODS = {  # teacher config → the name in the supplement's figures
     "default": "Default",
     "default_star": "Default*",
@@ -92,7 +104,7 @@ class Experiment:
     cases: tuple[str, ...]
     teachers: tuple[str, ...]
     products: tuple[Callable[[Experiment, str, dict[str, list[Run]], Path], str], ...]
-    metrics: tuple[str, ...] = ("eval_success", "eval_return")  # curves, first = Welch's test
+    metrics: tuple[str, ...] = ("eval_success", "eval_return")  # curves and final tests
     x: str = "iteration"
     curriculum_teachers: tuple[str, ...] | None = None  # whose curricula are drawn; None: all
 
@@ -174,28 +186,33 @@ def _write_table(table: pd.DataFrame, path: Path) -> str:
     return markdown_table(table, missing="—")
 
 
-def welch(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
-    """Welch's t-test of RM-guided SPRL against every other method, on each final metric."""
+def final_tests(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
+    """Each reference method (RM-guided SPRL as corrected and as published) against every other
+    method on each final metric: the shift and its interval, the test's p, Holm's p across the
+    reference's comparisons on the metric. Success rates get the rank test (they tie at 0 and 1,
+    and often have no variance), returns Welch's where both sides vary."""
     (case,) = exp.cases
-    rows = []
+    tables = []
     for metric in exp.metrics:
-        for r in welch_tests(final_values(runs[case], metric), REFERENCE):
-            rows.append(
-                {
-                    "metric": metric,
-                    "method": _label(r.teacher),
-                    "seeds": r.n,
-                    "final mean": r.mean,
-                    "final std": r.std,
-                    "t (RM-guided − method)": r.t,
-                    "p": r.p,
-                    "note": r.note,
-                }
-            )
-    table = _write_table(pd.DataFrame(rows), out / f"{name}_welch.csv")
-    return section(
-        f"Welch's t-test, {_label(REFERENCE)} against each method, final values", table, 4
+        finals = final_values(runs[case], metric)
+        effect = rank_effect if metric == "eval_success" else mean_effect
+        for family in families(exp.teachers, REFERENCES):
+            rows = comparison_table(compare(finals, family, effect), _label)
+            tables.append(rows.assign(metric=metric)[["metric", *rows.columns]])
+    if not tables:  # no reference has finished: the columns, no rows
+        empty = comparison_table([], _label)
+        tables = [empty.assign(metric=[])[["metric", *empty.columns]]]
+    table = pd.concat(tables, ignore_index=True)
+    text = _write_table(table, out / f"{name}_final_tests.csv")
+    note = (
+        "\nTwo-sided tests; the shift is the method's final value minus the reference's "
+        "(Hodges–Lehmann: the median of every seed-pair difference, with Moses's "
+        "distribution-free 95 % interval; Welch: the difference of means and its interval). "
+        f"Holm's correction across each reference's comparisons on a metric; \"higher\" and "
+        f'"lower" need its p below {ALPHA:g}. No Welch test where a side has no variance.\n'
     )
+    title = "Final values: each method against RM-guided SPRL, as corrected and as published"
+    return section(title, text + note, 4)
 
 
 # The success levels whose first crossing a milestone table reports, and the one a sooner test
@@ -250,45 +267,55 @@ def milestones(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path
     return section("Env steps to 50 % and 90 % success", table + note, 4)
 
 
-def sooner(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
-    """Does RM-guided SPRL reach 90 % success sooner than each other method? Mann–Whitney's U
-    test, one-sided, on the seeds' env steps to the level (never reached: later than all)."""
-    (case,) = exp.cases
+def _reach_times(
+    runs: Sequence[Run], teachers: Sequence[str], x: str = "env_steps"
+) -> dict[str, np.ndarray]:
+    """Per teacher with finished runs, each seed's ``x`` at 90 % success, +inf where never."""
     times = {
-        t: np.array([_reached(r, SOONER_LEVEL) for r in _finished(runs[case], t)])
-        for t in exp.teachers
+        t: np.array([_reached(r, SOONER_LEVEL, x) for r in _finished(runs, t)]) for t in teachers
     }
-    ref = times.get(REFERENCE, np.array([]))
-    rows = []
-    for teacher, t in times.items():
-        if teacher == REFERENCE or not len(t) or not len(ref):
-            continue
-        p = sooner_test(ref, t)
-        verdict = (
-            "neither reached it"
-            if np.isnan(p)
-            else ("sooner (p < 0.05)" if p < 0.05 else "not shown")
-        )
-        rows.append(
-            {
-                "method": _label(teacher),
-                "seeds (method, RM-guided)": f"{len(t)}, {len(ref)}",
-                f"reached {SOONER_LEVEL:.0%} (method)": int(np.isfinite(t).sum()),
-                f"reached {SOONER_LEVEL:.0%} (RM-guided)": int(np.isfinite(ref).sum()),
-                "median (method)": _steps(median_reached(t)),
-                "median (RM-guided)": _steps(median_reached(ref)),
-                "p (RM-guided sooner)": p,
-                "RM-guided sooner?": verdict,
-            }
-        )
-    if not rows:
+    return {t: np.where(np.isnan(v), np.inf, v) for t, v in times.items() if len(v)}
+
+
+SOONER_WORDS = ("reference sooner", "method sooner", "no significant difference")
+
+
+def _later(table: pd.DataFrame) -> pd.DataFrame:
+    """A one-sided comparison table of times: a method "higher" is later, "lower" sooner."""
+    return table.rename(columns=lambda c: c.replace("higher", "later").replace("lower", "sooner"))
+
+
+def sooner(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
+    """Does RM-guided SPRL (as corrected and as published) reach 90 % success sooner than each
+    other method? Mann–Whitney's test on the seeds' env steps to the level (never
+    reached: later than all), one-sided each way, the Hodges–Lehmann shift, Holm across each
+    reference's tests."""
+    (case,) = exp.cases
+    times = _reach_times(runs[case], exp.teachers)
+    comparisons = [c for f in families(exp.teachers, REFERENCES) for c in compare(times, f)]
+    if not comparisons:
         return ""
-    table = _write_table(pd.DataFrame(rows), out / f"{name}_sooner.csv")
+    table = _later(comparison_table(comparisons, _label, 1e6, "M env steps", SOONER_WORDS, True))
+    medians = {t: _steps(median_reached(v)) for t, v in times.items()}
+    reached = {t: int(np.isfinite(v).sum()) for t, v in times.items()}
+    table.insert(
+        3, f"reached {SOONER_LEVEL:.0%} (method)", [reached[c.method] for c in comparisons]
+    )
+    table.insert(
+        4, f"reached {SOONER_LEVEL:.0%} (reference)", [reached[c.reference] for c in comparisons]
+    )
+    table.insert(5, "median (method)", [medians[c.method] for c in comparisons])
+    table.insert(6, "median (reference)", [medians[c.reference] for c in comparisons])
+    text = _write_table(table, out / f"{name}_sooner.csv")
     return section(
-        f"Does {_label(REFERENCE)} reach {SOONER_LEVEL:.0%} success sooner?",
-        table
-        + "\nMann–Whitney's U test, one-sided, of the RM-guided seeds' env steps to the level "
-        "against the method's; a seed that never reached it ranks after every seed that did.\n",
+        f"Who reaches {SOONER_LEVEL:.0%} success sooner?",
+        text + "\nMann–Whitney's exact test of the seeds' env steps to the level, one-sided each "
+        "way (the paper's claim has a direction: the reference sooner; the other side is the "
+        "test of the opposite); a seed that never reached it ranks after every seed that did "
+        "(its time is +inf, so a shift or bound can be infinite). The shift is the method's "
+        "time minus the reference's (Hodges–Lehmann, Moses's 95 % interval): positive where "
+        "the reference is sooner. Holm's correction across each reference's comparisons, each "
+        f"direction a family; a side is sooner where its Holm p is below {ALPHA:g}.\n",
         4,
     )
 
@@ -325,14 +352,11 @@ def final_intervals(exp: Experiment, name: str, runs: dict[str, list[Run]], out:
 def beside_the_paper(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
     """The paper's claim about this figure, the published code's reference curves, and whether
     this reproduction agrees: which method reaches 90 % success first (seed medians), and
-    whether the paper's fastest method is significantly sooner than each other method."""
+    whether the paper's method — as corrected and as published — is significantly sooner than
+    each other method."""
     claim = CLAIMS[name]
     (case,) = exp.cases
-    reached = {
-        t: np.array([_reached(r, SOONER_LEVEL, "iteration") for r in _finished(runs[case], t)])
-        for t in exp.teachers
-    }
-    reached = {t: v for t, v in reached.items() if len(v)}
+    reached = _reach_times(runs[case], exp.teachers, "iteration")
     lines = [f"The paper: {claim.claim} ({claim.source}).\n"]
     if claim.reference:
         iterations = sorted({i for c in claim.reference for i, _ in c.success})
@@ -365,7 +389,7 @@ def beside_the_paper(exp: Experiment, name: str, runs: dict[str, list[Run]], out
             + markdown_table(pd.DataFrame(rows))
             + "\n"
         )
-        lines.append(_verdict(claim.fastest, reached) + "\n")
+        lines += [_verdict(method, reached) + "\n" for method in claim.fastest]
     if claim.never_succeed:
         lines.append(f"The paper: {claim.never_succeed_claim}.\n")
         lines.append(_never_succeed_verdict(claim.never_succeed, runs[case]) + "\n")
@@ -403,44 +427,48 @@ def _never_succeed_verdict(teachers: Sequence[str], runs: Sequence[Run]) -> str:
     return text
 
 
+def _compared(c: Comparison, reached: dict[str, np.ndarray], p: float) -> str:
+    """One comparison in words: the method's median, the shift with its interval, Holm's p."""
+    e = c.effect
+    return (
+        f"{_label(c.method)} (median {median_reached(reached[c.method]):g}, shift "
+        f"{e.shift:+g} [{e.low:+g}, {e.high:+g}], Holm p = {p:.2g})"
+    )
+
+
 def _verdict(fastest: str, reached: dict[str, np.ndarray]) -> str:
-    """Whether ``fastest`` reaches the level first, in one plain sentence."""
+    """Whether ``fastest`` reaches the level sooner than every other method (not the
+    references), in plain sentences: *agrees* where it is significantly sooner than each
+    (one-sided Mann–Whitney on the seeds' iterations, Holm across the comparisons), *disagrees*
+    where a method is significantly sooner than it (the one-sided test the other way),
+    *inconclusive* otherwise — with the
+    Hodges–Lehmann shift (the method's iteration minus ``fastest``'s) and its 95 % interval."""
     if fastest not in reached:
         return f"**Not answered**: no finished run of {_label(fastest)}."
-    own = median_reached(reached[fastest])
-    others = {t: v for t, v in reached.items() if t != fastest}
-    if not np.isfinite(own):
-        return (
-            f"**Disagrees**: {_label(fastest)} did not reach {SOONER_LEVEL:.0%} success in half "
-            f"of its {len(reached[fastest])} seeds or more."
-        )
-    ahead = [t for t, v in others.items() if median_reached(v) <= own]
-    if ahead:
-        names = ", ".join(f"{_label(t)} (median {median_reached(reached[t]):g})" for t in ahead)
-        p_sooner = {t: sooner_test(reached[t], reached[fastest]) for t in ahead}
-        tests = ", ".join(f"{_label(t)} p = {p:.2g}" for t, p in p_sooner.items())
-        significant = [_label(t) for t, p in p_sooner.items() if p < 0.05]
-        conclusion = (
-            f"significant (p < 0.05) for {', '.join(significant)}"
-            if significant
-            else "none significant (p ≥ 0.05) on these seeds"
-        )
-        return (
-            f"**Disagrees**: {_label(fastest)}'s median is iteration {own:g}, and {names} "
-            f"reached {SOONER_LEVEL:.0%} as soon or sooner. Whether sooner than "
-            f"{_label(fastest)} (one-sided Mann–Whitney): {tests}; {conclusion}."
-        )
-    weak = [t for t, v in others.items() if not sooner_test(reached[fastest], v) < 0.05]
-    if weak:
-        return (
-            f"**Agrees on the medians only**: {_label(fastest)} is first (median iteration "
-            f"{own:g}), but it is not significantly sooner (one-sided Mann–Whitney, p ≥ 0.05) "
-            f"than {', '.join(_label(t) for t in weak)}."
-        )
-    return (
-        f"**Agrees**: {_label(fastest)} is first (median iteration {own:g}) and significantly "
-        "sooner than every other method (one-sided Mann–Whitney, p < 0.05)."
+    comparisons = compare(
+        reached, Family(fastest, tuple(t for t in reached if t not in REFERENCES))
     )
+    if not comparisons:
+        return f"**Not answered**: no finished run of a method to compare {_label(fastest)} with."
+    head = f"{_label(fastest)} (median iteration {median_reached(reached[fastest]):g})"
+    later = [_label(c.method) for c in comparisons if c.one_sided_direction > 0]
+    ahead = [
+        _compared(c, reached, c.p_lower_holm) for c in comparisons if c.one_sided_direction < 0
+    ]
+    untold = [
+        _compared(c, reached, c.p_higher_holm) for c in comparisons if not c.one_sided_direction
+    ]
+    how = (
+        f"one-sided Mann–Whitney on the seeds' iterations at {SOONER_LEVEL:.0%} success, Holm "
+        f"across the {len(comparisons)} comparisons; shifts are the method's iteration minus "
+        f"{_label(fastest)}'s, with 95 % intervals"
+    )
+    if ahead:
+        return f"**Disagrees**: significantly sooner than {head}: {'; '.join(ahead)} ({how})."
+    if not untold:
+        return f"**Agrees**: {head} is significantly sooner than each other method ({how})."
+    shown = f"significantly sooner than {', '.join(later)}; " if later else ""
+    return f"**Inconclusive**: {head} is {shown}not told apart from {'; '.join(untold)} ({how})."
 
 
 # A curriculum has "reached" the target once KL(ρ‖φ) falls below this (nats).
@@ -492,7 +520,58 @@ def curriculum_summary(exp: Experiment, name: str, runs: dict[str, list[Run]], o
     table = _write_table(pd.DataFrame(rows, columns=columns), out / f"{name}_curricula.csv")
     if not rows:
         table = f"No run of {', '.join(_label(t) for t in teachers)} has finished yet.\n"
-    return section("The curricula", table, 4)
+    return section("The curricula", table, 4) + _curricula_reach(teachers, runs[case], name, out)
+
+
+def _curricula_reach(teachers: Sequence[str], runs: Sequence[Run], name: str, out: Path) -> str:
+    """Whether RM-guided SPRL's curricula (as corrected and as published) reach the target
+    (KL ≤ ``REACHED_KL``) sooner than the other self-paced methods': the seeds' iterations
+    compared one-sided each way (never reached: +inf), Holm across each reference's
+    comparisons; what is
+    significant, said in words with the seeds' ranges."""
+    reached = {}
+    for teacher in teachers:
+        done = _finished(runs, teacher)
+        at = [
+            first_at_or_below(r.metrics.iteration, r.metrics.kl_to_target, REACHED_KL) for r in done
+        ]
+        if at:
+            reached[teacher] = np.where(np.isnan(at), np.inf, at)
+    comparisons = [c for f in families(teachers, REFERENCES) for c in compare(reached, f)]
+    if not comparisons:
+        return ""
+    table = _later(comparison_table(comparisons, _label, 1, "iterations", SOONER_WORDS, True))
+    text = _write_table(table, out / f"{name}_curricula_reach.csv")
+
+    def span(teacher: str) -> str:
+        v = reached[teacher]
+        return f"{v.min():g}–{v.max():g}"
+
+    def said_of(c: Comparison) -> str:
+        first, then = (
+            (c.reference, c.method) if c.one_sided_direction > 0 else (c.method, c.reference)
+        )
+        p = c.p_higher_holm if c.one_sided_direction > 0 else c.p_lower_holm
+        return (
+            f"{_label(first)}'s curricula reached it significantly sooner than {_label(then)}'s "
+            f"(iterations {span(first)} vs {span(then)}, Holm p = {p:.2g})"
+        )
+
+    shown = [said_of(c) for c in comparisons if c.one_sided_direction]
+    said = (
+        "What the curricula show: " + "; ".join(shown) + "."
+        if shown
+        else "No curriculum reached the target significantly sooner than another's."
+    )
+    return section(
+        f"When the curricula reach the target (KL ≤ {REACHED_KL:g})",
+        text + "\nThe first iteration with KL(ρ‖φ) ≤ "
+        f"{REACHED_KL:g} per seed (never: +inf); Mann–Whitney's exact test, one-sided each way, "
+        "the Hodges–Lehmann shift (the method's iteration minus the reference's) with Moses's "
+        "95 % interval, Holm across each reference's comparisons, each direction a family."
+        f"\n\n{said}\n",
+        4,
+    )
 
 
 def _per_seed_table(
@@ -546,7 +625,7 @@ EXPERIMENTS = {
             curriculum_summary,
             milestones,
             final_intervals,
-            welch,
+            final_tests,
             sooner,
             beside_the_paper,
         ),
@@ -554,9 +633,11 @@ EXPERIMENTS = {
         curriculum_teachers=(*SELF_PACED, "rm_sprl_published"),
     ),
     "fig3": Experiment(
-        "Figure 3, swimmer", ("swimmer",), ALL_METHODS, (curves, welch), ("eval_return",)
+        "Figure 3, swimmer", ("swimmer",), ALL_METHODS, (curves, final_tests), ("eval_return",)
     ),
-    "fig4": Experiment("Figure 4, half-cheetah", ("halfcheetah",), ALL_METHODS, (curves, welch)),
+    "fig4": Experiment(
+        "Figure 4, half-cheetah", ("halfcheetah",), ALL_METHODS, (curves, final_tests)
+    ),
     "fig5": Experiment(
         "Figure 5, self-paced curricula", ("swimmer", "halfcheetah"), SELF_PACED, (curricula,)
     ),
@@ -576,7 +657,7 @@ EXPERIMENTS = {
         "RM-guided SPRL against its published variant, two-door",
         ("two_door",),
         ("rm_sprl", "rm_sprl_published", "intermediate_sprl", "default_star"),
-        (curves, curricula, curriculum_summary, welch),
+        (curves, curricula, curriculum_summary, final_tests),
         ("eval_success", "eval_return"),
         x="env_steps",
     ),

@@ -27,7 +27,7 @@ class PaperClaim:
 
     claim: str
     source: str
-    fastest: str  # the teacher the paper says reaches high success first
+    fastest: tuple[str, ...]  # the method the paper says is first: as corrected, as published
     reference: tuple[ReferenceCurve, ...] = ()
     never_succeed: tuple[str, ...] = ()  # the teachers the paper says never accomplish the task
     never_succeed_claim: str = ""  # what the paper says of them, and where
@@ -44,7 +44,7 @@ CLAIMS = {
             "updates than every other method (it converges fastest)"
         ),
         source="the paper's main text; the supplement's Figure 2 and B.2.1",
-        fastest="rm_sprl",
+        fastest=("rm_sprl", "rm_sprl_published"),
         reference=(
             ReferenceCurve(
                 "published code, RM-guided SPRL (constant weights)",

@@ -2,17 +2,17 @@
 
 What the figures, tables and the sweep report compute from their numbers: a median and its
 interquartile range across seeds, the interquartile mean with a bootstrap interval (rliable's
-convention for final performance), Welch's t-test between methods, when a curve reaches or
-settles at a level, whether one method gets there sooner than another or as often, and the area
-under a curve.
+convention for final performance), Welch's t-test between methods, Mann–Whitney's rank test
+with the Hodges–Lehmann shift and its distribution-free interval, Holm's correction across a
+family of tests, when a curve reaches or settles at a level, whether one method gets there
+sooner than another or as often, and the area under a curve.
 """
 
 from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -111,37 +111,6 @@ def welch_interval(
     return diff, float(ci.low), float(ci.high)
 
 
-@dataclass(frozen=True)
-class WelchResult:
-    """Welch's t-test of one method's final values against the reference method's."""
-
-    teacher: str
-    n: int
-    mean: float
-    std: float
-    t: float  # NaN when the test is undefined (fewer than 2 seeds, or both constant)
-    p: float
-    note: str = ""
-
-
-def welch_tests(finals: Mapping[str, Sequence[float]], reference: str) -> list[WelchResult]:
-    """:func:`welch_test` of ``reference`` against every other method, in ``finals`` order.
-
-    The reference's own row carries its mean and std, with t and p NaN.
-    """
-    ref = finals.get(reference, [])
-    results = []
-    for teacher, values in finals.items():
-        v = np.asarray(values, dtype=float)
-        std = float(v.std(ddof=1)) if len(v) > 1 else math.nan
-        if teacher == reference:
-            t, p, note = math.nan, math.nan, "reference"
-        else:
-            t, p, note = welch_test(ref, v)
-        results.append(WelchResult(teacher, len(v), float(v.mean()), std, t, p, note))
-    return results
-
-
 def interquartile_mean(values: ArrayLike, axis: int | None = None) -> float | np.ndarray:
     """The mean of the middle half of ``values``: a quarter cut from each end, as rliable's IQM
     (``scipy.stats.trim_mean(values, 0.25)``). Less swayed by one failed seed than the mean,
@@ -178,28 +147,87 @@ def median_reached(times: ArrayLike) -> float:
     return float(np.median(np.where(np.isnan(t), math.inf, t))) if t.size else math.nan
 
 
-def sooner_test(reference: ArrayLike, values: ArrayLike) -> float:
-    """One-sided Mann–Whitney U test that the reference's times to reach a level are earlier
-    than ``values``'s: the p-value (:func:`reach_time_test`, ``alternative="less"``)."""
-    return reach_time_test(reference, values, alternative="less")
-
-
 def reach_time_test(a: ArrayLike, b: ArrayLike, alternative: str = "two-sided") -> float:
     """Mann–Whitney's U test of two sets of seeds' times to reach a level: the p-value. A seed
     that never reached it (NaN) ranks after every seed that did, and ties with the others that
     did not; NaN when a side has no seed, or no seed on either side reached it. ``alternative``
-    is scipy's: ``"less"`` tests that ``a``'s times are earlier.
-
-    The p-value is a permutation test's, exact over every split of the pooled seeds when there
-    are at most ``EXACT_SPLITS`` of them (else 9999 seeded resamples): never-reached seeds tie,
-    and the normal approximation scipy uses with ties is too small for a handful of seeds."""
+    is scipy's: ``"less"`` tests that ``a``'s times are earlier (:func:`rank_test`)."""
     a, b = (np.asarray(v, dtype=float) for v in (a, b))
     if not len(a) or not len(b) or np.isnan(np.concatenate([a, b])).all():
         return math.nan
-    a, b = (np.where(np.isnan(v), math.inf, v) for v in (a, b))
+    return rank_test(*(np.where(np.isnan(v), math.inf, v) for v in (a, b)), alternative)
+
+
+def rank_test(a: ArrayLike, b: ArrayLike, alternative: str = "two-sided") -> float:
+    """Mann–Whitney's U test of ``a`` against ``b``: the p-value, NaN when a side is empty.
+    ``alternative`` is scipy's (``"less"``: ``a`` tends lower). Values may be infinite.
+
+    The p-value is a permutation test's, exact over every split of the pooled seeds when there
+    are at most ``EXACT_SPLITS`` of them (else 9999 seeded resamples): it holds with ties (seeds
+    that never reached a level, success rates of 0 or 1), where the normal approximation scipy
+    uses with ties is too small for a handful of seeds; two constant sides that are equal give
+    p = 1. Unlike Welch's test it needs no variance, so it is the one for success rates."""
+    a, b = (np.asarray(v, dtype=float) for v in (a, b))
+    if not len(a) or not len(b):
+        return math.nan
     exact = math.comb(len(a) + len(b), len(a)) <= EXACT_SPLITS
     method = scipy_stats.PermutationMethod(n_resamples=math.inf if exact else 9999, rng=0)
     return float(scipy_stats.mannwhitneyu(a, b, alternative=alternative, method=method).pvalue)
+
+
+def _pairwise_differences(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Every ``b_j − a_i``, sorted; two infinities of one sign differ by 0 (a tie)."""
+    with np.errstate(invalid="ignore"):
+        d = b[None, :] - a[:, None]
+    same = np.isinf(a)[:, None] & np.isinf(b)[None, :] & (np.sign(a)[:, None] == np.sign(b))
+    return np.sort(np.where(same, 0.0, d), axis=None)
+
+
+def _mann_whitney_null(m: int, n: int) -> np.ndarray:
+    """How many of the C(m+n, m) splits give each U = 0..m·n (no ties): the exact null
+    distribution of Mann–Whitney's U, by the recurrence f(m, n) = f(m−1, n) shifted by n
+    + f(m, n−1)."""
+    f = [[np.ones(1, dtype=float) for _ in range(n + 1)] for _ in range(m + 1)]
+    for i in range(1, m + 1):
+        for j in range(1, n + 1):
+            counts = np.zeros(i * j + 1)
+            counts[j : j + len(f[i - 1][j])] += f[i - 1][j]
+            counts[: len(f[i][j - 1])] += f[i][j - 1]
+            f[i][j] = counts
+    return f[m][n]
+
+
+def hodges_lehmann(a: ArrayLike, b: ArrayLike, level: float = 0.95) -> tuple[float, float, float]:
+    """The Hodges–Lehmann shift of ``b`` against ``a`` — the median of every ``b_j − a_i`` —
+    and its distribution-free ``level`` interval (Moses's: between the C-th smallest and the
+    C-th largest difference, C from Mann–Whitney's exact null distribution): (shift, low,
+    high). Values may be infinite (a seed that never reached a level, as +inf); so may the shift
+    and the bounds. Where the seeds are too few for the level, the bounds are −inf and +inf;
+    NaN everywhere when a side is empty. With ties the interval's level is approximate."""
+    a, b = (np.asarray(v, dtype=float) for v in (a, b))
+    if not len(a) or not len(b):
+        return math.nan, math.nan, math.nan
+    d = _pairwise_differences(a, b)
+    null = _mann_whitney_null(len(a), len(b))
+    below = np.cumsum(null) / null.sum()  # P(U ≤ u)
+    c = int(np.searchsorted(below, (1 - level) / 2, side="right"))  # P(U ≤ c − 1) ≤ α/2
+    if c == 0:
+        return float(np.median(d)), -math.inf, math.inf
+    return float(np.median(d)), float(d[c - 1]), float(d[len(d) - c])
+
+
+def holm(p_values: ArrayLike) -> np.ndarray:
+    """Holm's step-down adjusted p-values of a family of tests, in the given order: the k-th
+    smallest p times (m − k + 1), made non-decreasing, at most 1. A test is significant at
+    level α across the family when its adjusted p is below α. NaN p-values (tests that could
+    not be made) stay NaN and do not count in the family's size m."""
+    p = np.asarray(p_values, dtype=float)
+    adjusted = np.full(p.shape, math.nan)
+    made = np.flatnonzero(~np.isnan(p))
+    order = made[np.argsort(p[made], kind="stable")]
+    scaled = p[order] * (len(order) - np.arange(len(order)))
+    adjusted[order] = np.minimum(np.maximum.accumulate(scaled), 1.0)
+    return adjusted
 
 
 def reached_count_test(a: ArrayLike, b: ArrayLike) -> float:
