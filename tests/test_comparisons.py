@@ -69,7 +69,7 @@ def test_the_rank_test_is_exact_with_ties_and_no_variance():
     assert stats.rank_test([1.0] * 5, [0.0] * 5) == pytest.approx(2 / 252)
     assert stats.rank_test([1.0] * 5, [0.0] * 5, "greater") == pytest.approx(1 / 252)
     assert stats.rank_test([1.0, 1.0, 1.0], [1.0, 1.0, 1.0]) == 1.0
-    assert math.isnan(stats.rank_test([], [1.0]))
+    assert math.isnan(stats.rank_test([], [1.0])) and math.isnan(stats.rank_test([1.0], [2.0, 3.0]))
     never = [math.inf] * 4
     assert stats.rank_test([1, 2, 3, 4], never, "less") == pytest.approx(1 / 70)
 

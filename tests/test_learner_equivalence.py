@@ -250,3 +250,22 @@ def test_two_runs_of_one_seed_are_refused(tmp_path):
     dirs = {"sb3_sac": tmp_path / "sb3", "batched_sac": tmp_path / "group"}
     with pytest.raises(ValueError, match=r"two runs of seed 1: .*kept.*seed1.*, .*sb3/seed1"):
         read_app_runs(dirs)
+
+
+def test_success_rates_are_rank_tested_not_welch_tested():
+    """Final success rates tie at 0 and 1: one learner at 100 % on every seed has no variance,
+    for which Welch's test is no test. The summary uses Mann–Whitney's exact test and the
+    Hodges–Lehmann shift there, Welch's where both sides vary."""
+    rows = [
+        {"learner": learner, "seed": seed, "env_steps": step, "eval_success": value}
+        for learner, finals in (("sb3_sac", [1.0] * 5), ("batched_sac", [0.0, 0.0, 0.0, 0.0, 1.0]))
+        for seed, final in enumerate(finals, 1)
+        for step, value in ((1000, 0.0), (2000, final))
+    ]
+    _, table = summarise(pd.DataFrame(rows), "eval_success")
+    final = table[table.measure.str.startswith("final")].iloc[1]
+    assert final.test.startswith("Mann–Whitney")
+    assert final.p == pytest.approx(stats.rank_test([1.0] * 5, [0.0] * 4 + [1.0]))
+    assert final["group − SB3"] == -1.0  # the median of the seed-pair differences
+    _, returns = summarise(curves(1.0), "eval_return")
+    assert set(returns.test) == {"", "Welch; difference of means"}

@@ -9,7 +9,8 @@ MuJoCo cases' networks), evaluating each seed's deterministic policy every ``eva
 steps on the same ``eval_episodes`` episodes (fixed reset seeds). Writes ``curves.csv`` (one row
 per learner, seed and evaluation), ``equivalence.png`` (mean and 95 % t-interval across seeds
 per learner) and ``README.md``: per learner the final return and the normalised area under the
-return curve (mean, std, min/median/max over seeds) and Welch's test of the two learners on each.
+return curve (mean, std, min/median/max over seeds) and the test of the two learners on each
+(Welch's, or Mann–Whitney's for success rates).
 Where the curves have evaluation success, the page also times each seed's take-off (the first
 evaluation at 50 % and at 90 %) and tests how often (Fisher) and how soon (Mann–Whitney) the two
 learners' seeds got there, and the figure has a panel of the share of seeds that had; a table
@@ -32,6 +33,7 @@ from omegaconf import OmegaConf
 from scipy import stats as scipy_stats
 
 from rmsprl import CONF_DIR
+from rmsprl.analysis.comparisons import mean_effect, rank_effect
 from rmsprl.analysis.markdown import markdown_table
 from rmsprl.analysis.plots import LineStyle, plot_band
 from rmsprl.analysis.stats import (
@@ -40,8 +42,6 @@ from rmsprl.analysis.stats import (
     normalized_area,
     reach_time_test,
     reached_count_test,
-    welch_interval,
-    welch_test,
 )
 
 log = logging.getLogger(__name__)
@@ -165,10 +165,15 @@ METRICS = {
 BOUNDS = {"eval_success": (0.0, 1.0), "train_success": (0.0, 1.0), "kl_to_target": (0.0, None)}
 
 
+SUCCESS_METRICS = ("eval_success", "train_success")  # rates that tie at 0 and 1: rank-tested
+
+
 def summarise(curves: pd.DataFrame, metric: str) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Per learner and seed the final value of ``metric`` and the normalised area under its
-    curve; per learner their mean, std, min/median/max; Welch's test of the two learners, and
-    the difference of their means (group − SB3) with its 95 % Welch interval."""
+    curve; per learner their mean, std, min/median/max; the test of the two learners and the
+    group's shift against SB3 with its 95 % interval: for a success rate Mann–Whitney's exact
+    test and the Hodges–Lehmann shift (success rates tie, and often have no variance), else
+    Welch's test and the difference of means (the rank test where a side has no variance)."""
     per_seed = []
     for (learner, seed), run in curves.dropna(subset=[metric]).groupby(["learner", "seed"]):
         run = run.sort_values("env_steps")
@@ -181,12 +186,13 @@ def summarise(curves: pd.DataFrame, metric: str) -> tuple[pd.DataFrame, pd.DataF
             }
         )
     seeds = pd.DataFrame(per_seed)
+    effect = rank_effect if metric in SUCCESS_METRICS else mean_effect
     rows = []
     for measure in ("final", "area"):
         groups = {name: seeds[seeds.learner == name][measure].to_numpy() for name in LEARNERS}
-        t, p, note = welch_test(groups["sb3_sac"], groups["batched_sac"])
-        diff, low, high = welch_interval(groups["sb3_sac"], groups["batched_sac"])
+        e = effect(groups["sb3_sac"], groups["batched_sac"])
         for name, values in groups.items():
+            group = name == "batched_sac"
             rows.append(
                 {
                     "measure": f"final {METRICS[metric]}" if measure == "final" else "area / span",
@@ -197,13 +203,10 @@ def summarise(curves: pd.DataFrame, metric: str) -> tuple[pd.DataFrame, pd.DataF
                     "min": values.min(),
                     "median": np.median(values),
                     "max": values.max(),
-                    "Welch t": t if name == "batched_sac" else np.nan,
-                    "p": p if name == "batched_sac" else np.nan,
-                    "group − SB3": diff if name == "batched_sac" else np.nan,
-                    "95 % CI": f"[{low:.3g}, {high:.3g}]"
-                    if name == "batched_sac" and np.isfinite(low)
-                    else "",
-                    "note": note if name == "batched_sac" else "",
+                    "test": e.test if group else "",
+                    "p": e.p if group else np.nan,
+                    "group − SB3": e.shift if group else np.nan,
+                    "95 % CI": f"[{e.low:.3g}, {e.high:.3g}]" if group and np.isfinite(e.p) else "",
                 }
             )
     return seeds, pd.DataFrame(rows)

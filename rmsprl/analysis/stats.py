@@ -159,7 +159,8 @@ def reach_time_test(a: ArrayLike, b: ArrayLike, alternative: str = "two-sided") 
 
 
 def rank_test(a: ArrayLike, b: ArrayLike, alternative: str = "two-sided") -> float:
-    """Mann–Whitney's U test of ``a`` against ``b``: the p-value, NaN when a side is empty.
+    """Mann–Whitney's U test of ``a`` against ``b``: the p-value, NaN when a side has fewer
+    than 2 values (no permutation test; one seed against five cannot reach p < 0.3 anyway).
     ``alternative`` is scipy's (``"less"``: ``a`` tends lower). Values may be infinite.
 
     The p-value is a permutation test's, exact over every split of the pooled seeds when there
@@ -168,7 +169,7 @@ def rank_test(a: ArrayLike, b: ArrayLike, alternative: str = "two-sided") -> flo
     uses with ties is too small for a handful of seeds; two constant sides that are equal give
     p = 1. Unlike Welch's test it needs no variance, so it is the one for success rates."""
     a, b = (np.asarray(v, dtype=float) for v in (a, b))
-    if not len(a) or not len(b):
+    if min(len(a), len(b)) < 2:
         return math.nan
     exact = math.comb(len(a) + len(b), len(a)) <= EXACT_SPLITS
     method = scipy_stats.PermutationMethod(n_resamples=math.inf if exact else 9999, rng=0)
