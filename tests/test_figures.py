@@ -104,32 +104,69 @@ def test_a_report_without_finished_self_paced_runs_says_so(tmp_path):
     assert tests.empty and "p (Holm)" in tests.columns
 
 
-def test_tables_4_and_5_list_every_seed(tmp_path):
+def test_tables_4_and_5_list_every_seed_beside_the_supplement(tmp_path):
+    """Tables 4 and 5: each seed's final return and success, and final curriculum mean, in a
+    row below the supplement's; how many seeds succeeded (converged), with the exact binomial
+    interval, and a verdict on the supplement's count by Fisher's exact test."""
     out = tmp_path / "results"
     for seed in (1, 2):
         for teacher in ("rm_sprl", "intermediate_sprl"):
             rows = curve_rows([None, 0.5 * seed], [None, 100.0 + seed], dim=3)
             write_run(tmp_path, "halfcheetah", teacher, seed, rows)
     make_products("table4", "quick", [1, 2], tmp_path, out)
-    make_products("table5", "quick", [1, 2], tmp_path, out)
+    text5 = make_products("table5", "quick", [1, 2], tmp_path, out)
     table4 = pd.read_csv(out / "table4.csv")
-    assert table4.columns.tolist() == ["Algorithm", "Seed 1", "Seed 2"]
-    assert table4.iloc[0].tolist() == ["RM-guided SPRL", "101.00 50%", "102.00 100%"]
+    assert table4.columns.tolist() == ["Algorithm", "Source", *(f"Seed {k}" for k in range(1, 11))]
+    supplement, ours = table4.iloc[0], table4.iloc[1]
+    assert (supplement.Algorithm, supplement.Source) == ("RM-guided SPRL", figures.SUPPLEMENT)
+    assert supplement["Seed 5"] == "446.76 99%"  # the published estimator's seed 5
+    assert ours.Source == "rmsprl" and ours[["Seed 1", "Seed 2"]].tolist() == [
+        "101.00 50%",
+        "102.00 100%",
+    ]
+    assert ours["Seed 3"] == "—"
+    counts = pd.read_csv(out / "table4_counts.csv").set_index(["Algorithm", "Source"])
+    rm = counts.loc[("RM-guided SPRL", "rmsprl")]
+    assert (rm.seeds, rm.succeeded) == (2, 1)  # seed 1 ended at 50 %
+    low, high = stats.binomial_interval(1, 2)
+    assert (rm["95 % CI low (exact)"], rm["95 % CI high (exact)"]) == pytest.approx((low, high))
+    assert counts.loc[("Intermediate SPRL", figures.SUPPLEMENT)].succeeded == 9
+    text4 = (out / "table4.md").read_text()
+    # 1 of 2 against the supplement's 10 of 10: Fisher p = 2/12; not every seed: inconclusive
+    assert "**Inconclusive** (RM-guided SPRL): 1 of 2 seeds succeeded here, 10 of 10" in text4
+    assert "p = 0.17" in text4 and "γ = ?" in text4
+    # Intermediate: 1 of 2 against 9 of 10, not every seed in either: the pattern agrees
+    assert "**Agrees** (Intermediate SPRL): 1 of 2 seeds succeeded here, 9 of 10" in text4
+    assert "The supplement's own seeds, 10 of 10 against 9 of 10, give p = 0.5" in text4
     table5 = pd.read_csv(out / "table5.csv")
-    assert table5.iloc[1].tolist() == ["Intermediate SPRL", "0.10 1.10 2.10", "0.10 1.10 2.10"]
-    text = (out / "table5.md").read_text()
-    assert "(4, 7, 10)" in text and "4 of 4 runs finished" in text
+    assert table5.iloc[-1].tolist()[:4] == [
+        "Intermediate SPRL",
+        "rmsprl",
+        "0.10 1.10 2.10",
+        "0.10 1.10 2.10",
+    ]
+    assert table5.iloc[-2]["Seed 10"] == "0.11 1.44 3.74"  # the supplement's failed seed
+    converged = pd.read_csv(out / "table5_counts.csv").set_index(["Algorithm", "Source"])
+    assert converged.loc[("RM-guided SPRL", "rmsprl")].converged == 0  # far from (4, 7, 10)
+    assert converged.loc[("RM-guided SPRL", figures.SUPPLEMENT)].converged == 10
+    assert "(4, 7, 10)" in text5 and "4 of 6 runs finished" in text5
+    # 0 of 2 against 10 of 10: Fisher p = 1/66, significant: a contradiction
+    assert "**Disagrees** (RM-guided SPRL): 0 of 2 seeds converged here, 10 of 10" in text5
+    assert "RM-guided SPRL, published (constant weights) (`rm_sprl_published`): seeds 1–2" in text5
 
 
-def test_figure5_has_one_panel_per_case_and_a_missing_run_is_listed(tmp_path):
+def test_figure5_has_one_panel_per_case_and_the_runs_not_run_are_listed(tmp_path):
     for case, dim in (("swimmer", 2), ("halfcheetah", 3)):
         for teacher in ("spdl", "intermediate_sprl", "rm_sprl"):
             write_run(tmp_path, case, teacher, 1, curve_rows([None, 0.0], [None, 1.0], dim=dim))
     section = make_products("fig5", "quick", [1, 2], tmp_path, tmp_path / "out")
     assert (tmp_path / "out" / "fig5a.png").stat().st_size > 10_000
     assert (tmp_path / "out" / "fig5b.png").stat().st_size > 10_000
-    assert "6 of 12 runs finished" in section
-    assert f"`{run_directory(tmp_path, 'swimmer', 'rm_sprl', 'quick', 2)}`: missing" in section
+    assert "6 of 16 runs finished" in section
+    assert "Not run (no run directory under" in section
+    assert "swimmer, RM-guided SPRL (`rm_sprl`): seed 2" in section
+    published = "RM-guided SPRL, published (constant weights) (`rm_sprl_published`): seeds 1–2"
+    assert f"half-cheetah, {published}" in section
 
 
 def test_make_target_launches_its_runs_then_reuses_them(tmp_path, monkeypatch):

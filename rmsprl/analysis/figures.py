@@ -52,18 +52,21 @@ from rmsprl.analysis.comparisons import (
 from rmsprl.analysis.cost import NOT_CONFIRMED, confirmed, unfinished_cost
 from rmsprl.analysis.launch import launch_runs
 from rmsprl.analysis.markdown import bullet_list, image, link, markdown_table, section
-from rmsprl.analysis.paper import CLAIMS
+from rmsprl.analysis.paper import CLAIMS, SUPPLEMENT_ROW, TABLE4, TABLE5, SupplementTable
 from rmsprl.analysis.runs import Run, final_values, find_runs, run_target, seed_quantiles
 from rmsprl.analysis.stats import (
+    binomial_interval,
     bootstrap_interval,
+    count_test,
     first_at_or_above,
     first_at_or_below,
+    holm,
     interquartile_mean,
     median_reached,
     nan_median,
 )
 from rmsprl.provenance import git_commit
-from rmsprl.run_files import saved_learner
+from rmsprl.run_files import MISSING, saved_config, saved_learner
 
 log = logging.getLogger(__name__)
 
@@ -574,44 +577,225 @@ def _curricula_reach(teachers: Sequence[str], runs: Sequence[Run], name: str, ou
     )
 
 
-def _per_seed_table(
-    exp: Experiment, runs: Sequence[Run], cell: Callable[[Run], str], path: Path
-) -> str:
-    """One row per method, a column ``Seed <n>`` per seed with ``cell`` of its finished run."""
-    rows = []
+# A run succeeded when its final policy's evaluation success is at least this (Table 4); its
+# curriculum converged when the final mean is within this of the target's in every coordinate
+# (Table 5: the supplement's converged runs are within 0.06, its failed one 6.3 away).
+SUCCEEDED = 0.9
+CONVERGED = 0.1
+SUPPLEMENT = "the supplement (published code)"
+
+
+def _paper_label(teacher: str) -> str:
+    """The supplement's name for the method of ``teacher``'s supplement row: its RM-guided SPRL
+    is the published estimator."""
+    row = SUPPLEMENT_ROW.get(teacher, teacher)
+    return _label("rm_sprl" if row == "rm_sprl_published" else row)
+
+
+def _per_seed(
+    exp: Experiment,
+    runs: Sequence[Run],
+    table: SupplementTable,
+    value: Callable[[Run], tuple[float, ...]],
+) -> dict[tuple[str, str], list[tuple[float, ...]]]:
+    """Per (method, source) row, the seeds' values in seed order: the supplement's row before
+    the first of this reproduction's teachers set beside it, then each teacher's finished runs."""
+    rows: dict[tuple[str, str], list[tuple[float, ...]]] = {}
     for teacher in exp.teachers:
-        row: dict[str, object] = {"Algorithm": _label(teacher)}
-        for r in sorted((r for r in runs if r.teacher == teacher), key=lambda r: r.seed):
-            if r.finished:
-                row[f"Seed {r.seed}"] = cell(r)
-        rows.append(row)
-    return _write_table(pd.DataFrame(rows).fillna("—"), path)
+        paper = SUPPLEMENT_ROW.get(teacher)
+        if paper in table.rows and (_paper_label(teacher), SUPPLEMENT) not in rows:
+            rows[(_paper_label(teacher), SUPPLEMENT)] = list(table.rows[paper])
+        done = _finished(runs, teacher)
+        rows[(_label(teacher), "rmsprl")] = [value(r) for r in done]
+        rows[(_label(teacher), "seeds")] = [(float(r.seed),) for r in done]
+    return rows
+
+
+def _per_seed_table(
+    rows: dict[tuple[str, str], list[tuple[float, ...]]], cell: Callable[[tuple], str], path: Path
+) -> str:
+    """The rows as a table: Algorithm, Source, a column ``Seed <n>`` per seed."""
+    records = []
+    for (method, source), values in rows.items():
+        if source == "seeds":
+            continue
+        seeds = (
+            [int(s[0]) for s in rows[(method, "seeds")]]
+            if source == "rmsprl"
+            else list(range(1, len(values) + 1))
+        )
+        records.append(
+            {"Algorithm": method, "Source": source}
+            | {f"Seed {seed}": cell(v) for seed, v in zip(seeds, values, strict=True)}
+        )
+    table = pd.DataFrame(records)
+    seed_columns = sorted(
+        (c for c in table.columns if c.startswith("Seed ")), key=lambda c: int(c[5:])
+    )
+    return _write_table(table[["Algorithm", "Source", *seed_columns]].fillna("—"), path)
+
+
+def _counts(
+    rows: dict[tuple[str, str], list[tuple[float, ...]]],
+    ok: Callable[[tuple], bool],
+    what: str,
+    path: Path,
+) -> tuple[str, dict[tuple[str, str], tuple[int, int]]]:
+    """How many seeds of each row are ``ok``, with the exact binomial 95 % interval of the
+    share; the table as Markdown, and the counts."""
+    counts = {
+        key: (sum(ok(v) for v in values), len(values))
+        for key, values in rows.items()
+        if key[1] != "seeds" and values
+    }
+    records = []
+    for (method, source), (k, n) in counts.items():
+        low, high = binomial_interval(k, n)
+        records.append(
+            {
+                "Algorithm": method,
+                "Source": source,
+                "seeds": n,
+                what: k,
+                "share": k / n,
+                "95 % CI low (exact)": low,
+                "95 % CI high (exact)": high,
+            }
+        )
+    return _write_table(pd.DataFrame(records), path), counts
+
+
+def _count_verdicts(
+    exp: Experiment, counts: dict[tuple[str, str], tuple[int, int]], what: str
+) -> str:
+    """Each teacher's count beside the supplement's: *disagrees* where Fisher's exact test
+    (two-sided) finds them different, *agrees* where the pattern is the supplement's (every
+    seed, or not every seed), *inconclusive* otherwise; then whether RM-guided SPRL does it
+    more often than Intermediate SPRL (one-sided Fisher, Holm across the two estimators)."""
+    lines = []
+    for teacher in exp.teachers:
+        ours, paper = (_label(teacher), "rmsprl"), (_paper_label(teacher), SUPPLEMENT)
+        if ours not in counts or paper not in counts:
+            continue
+        (k, n), (kp, np_) = counts[ours], counts[paper]
+        p = count_test(k, n, kp, np_)
+        if p < ALPHA:
+            word = "Disagrees"
+        elif (k == n) == (kp == np_):
+            word = "Agrees"
+        else:
+            word = "Inconclusive"
+        lines.append(
+            f"**{word}** ({_label(teacher)}): {k} of {n} seeds {what} here, {kp} of {np_} in "
+            f"the supplement (Fisher's exact test, two-sided, p = {p:.2g})."
+        )
+    refs = [r for r in REFERENCES if (_label(r), "rmsprl") in counts]
+    other = (_label("intermediate_sprl"), "rmsprl")
+    if refs and other in counts:
+        k_o, n_o = counts[other]
+        more = holm([count_test(*counts[(_label(r), "rmsprl")], k_o, n_o, "greater") for r in refs])
+        less = holm([count_test(*counts[(_label(r), "rmsprl")], k_o, n_o, "less") for r in refs])
+        said = []
+        for r, p_more, p_less in zip(refs, more, less, strict=True):
+            word = (
+                "agrees" if p_more < ALPHA else ("disagrees" if p_less < ALPHA else "inconclusive")
+            )
+            k, n = counts[(_label(r), "rmsprl")]
+            said.append(f"{_label(r)} {k} of {n}, Holm p = {p_more:.2g}: *{word}*")
+        said = "; ".join(said)
+        paper_p = ""
+        rm, inter = ((_paper_label(t), SUPPLEMENT) for t in ("rm_sprl", "intermediate_sprl"))
+        if rm in counts and inter in counts:
+            pp = count_test(*counts[rm], *counts[inter], "greater")
+            paper_p = (
+                f" The supplement's own seeds, {counts[rm][0]} of {counts[rm][1]} against "
+                f"{counts[inter][0]} of {counts[inter][1]}, give p = {pp:.2g}: they do not show "
+                "a difference either way."
+                if pp >= ALPHA
+                else f" The supplement's: p = {pp:.2g}."
+            )
+        lines.append(
+            f"Whether RM-guided SPRL's seeds {what} more often than Intermediate SPRL's "
+            f"({k_o} of {n_o}), one-sided Fisher, Holm across the estimators: {said}.{paper_p}"
+        )
+    return "\n\n".join(lines) + "\n" if lines else ""
 
 
 def final_table(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
-    """Table 4: per seed, the final policy's discounted return and success rate."""
+    """Table 4: per seed, the final policy's discounted return and success rate, beside the
+    supplement's; how many seeds succeeded (final success ≥ ``SUCCEEDED``), with exact binomial
+    intervals, and the verdicts on the supplement's counts."""
     (case,) = exp.cases
 
-    def cell(r: Run) -> str:
+    def final(r: Run) -> tuple[float, float]:
         last = r.metrics.dropna(subset=["eval_return"]).iloc[-1]
-        return f"{last.eval_return:.2f} {last.eval_success:.0%}"
+        return float(last.eval_return), float(last.eval_success)
 
-    return _per_seed_table(exp, runs[case], cell, out / f"{name}.csv")
+    rows = _per_seed(exp, runs[case], TABLE4, final)
+    table = _per_seed_table(rows, lambda v: f"{v[0]:.2f} {v[1]:.0%}", out / f"{name}.csv")
+    what = "succeeded"
+    counts_table, counts = _counts(
+        rows, lambda v: v[1] >= SUCCEEDED, what, out / f"{name}_counts.csv"
+    )
+    episodes = _eval_episodes(runs[case])
+    note = (
+        f"\nEach cell: the expected discounted return (γ = {_gamma(runs[case])}) and the success "
+        f"rate of the final policy, stochastic actions, one episode on each of {episodes} "
+        "contexts from the target distribution — as the published code evaluates (10 contexts, "
+        "one run each, `deterministic=False`, the discounted return of its reward buffer).\n\n"
+        f"Seeds whose final policy succeeds (evaluation success ≥ {SUCCEEDED:.0%}), with the "
+        "exact (Clopper–Pearson) 95 % interval of the share:\n\n"
+    )
+    claim = f"\nThe supplement: {TABLE4.claim}.\n\n"
+    return table + note + counts_table + claim + _count_verdicts(exp, counts, what)
 
 
 def final_means(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Path) -> str:
-    """Table 5: per seed, the mean of the final iteration's context distribution."""
+    """Table 5: per seed, the mean of the final iteration's context distribution, beside the
+    supplement's; how many curricula converged (every coordinate within ``CONVERGED`` of the
+    target's mean), with exact binomial intervals, and the verdicts on the supplement's counts."""
     (case,) = exp.cases
-    target = run_target(case, runs[case])
-    dim = len(target.mean)
+    target = np.asarray(run_target(case, runs[case]).mean)
 
-    def cell(r: Run) -> str:
+    def mean(r: Run) -> tuple[float, ...]:
         last = r.metrics.iloc[-1]
-        return " ".join(f"{last[f'teacher_mean_{i}']:.2f}" for i in range(dim))
+        return tuple(float(last[f"teacher_mean_{i}"]) for i in range(len(target)))
 
-    table = _per_seed_table(exp, runs[case], cell, out / f"{name}.csv")
-    goal = ", ".join(f"{m:g}" for m in target.mean)
-    return f"{table}\nThe target distribution's mean is ({goal}).\n"
+    rows = _per_seed(exp, runs[case], TABLE5, mean)
+    table = _per_seed_table(rows, lambda v: " ".join(f"{x:.2f}" for x in v), out / f"{name}.csv")
+    what = "converged"
+    counts_table, counts = _counts(
+        rows,
+        lambda v: bool(np.max(np.abs(np.asarray(v) - target)) <= CONVERGED),
+        what,
+        out / f"{name}_counts.csv",
+    )
+    goal = ", ".join(f"{m:g}" for m in target)
+    note = (
+        f"\nThe target distribution's mean is ({goal}). Curricula whose final mean is within "
+        f"{CONVERGED:g} of it in every coordinate, with the exact (Clopper–Pearson) 95 % "
+        "interval of the share:\n\n"
+    )
+    claim = f"\nThe supplement: {TABLE5.claim}.\n\n"
+    return table + note + counts_table + claim + _count_verdicts(exp, counts, what)
+
+
+def _gamma(runs: Sequence[Run]) -> str:
+    """The discount the runs' configs name (``case.gamma``), or ``?`` where none does."""
+    values = {(saved_config(r.path) or {}).get("case", {}).get("gamma") for r in runs if r.finished}
+    values.discard(None)
+    return ", ".join(f"{v:g}" for v in sorted(values)) or "?"
+
+
+def _eval_episodes(runs: Sequence[Run]) -> str:
+    """The evaluation episodes the runs' configs name (``case.eval_episodes``)."""
+    values = {
+        (saved_config(r.path) or {}).get("case", {}).get("eval_episodes")
+        for r in runs
+        if r.finished
+    }
+    values.discard(None)
+    return ", ".join(str(v) for v in sorted(values)) or "?"
 
 
 EXPERIMENTS = {
@@ -636,21 +820,28 @@ EXPERIMENTS = {
         "Figure 3, swimmer", ("swimmer",), ALL_METHODS, (curves, final_tests), ("eval_return",)
     ),
     "fig4": Experiment(
-        "Figure 4, half-cheetah", ("halfcheetah",), ALL_METHODS, (curves, final_tests)
+        "Figure 4, half-cheetah",
+        ("halfcheetah",),
+        (*ALL_METHODS, "rm_sprl_published"),
+        (curves, curriculum_summary, milestones, final_intervals, final_tests, sooner),
+        curriculum_teachers=(*SELF_PACED, "rm_sprl_published"),
     ),
     "fig5": Experiment(
-        "Figure 5, self-paced curricula", ("swimmer", "halfcheetah"), SELF_PACED, (curricula,)
+        "Figure 5, self-paced curricula",
+        ("swimmer", "halfcheetah"),
+        (*SELF_PACED, "rm_sprl_published"),
+        (curricula,),
     ),
     "table4": Experiment(
         "Table 4, half-cheetah: final policies",
         ("halfcheetah",),
-        ("rm_sprl", "intermediate_sprl"),
+        ("rm_sprl", "rm_sprl_published", "intermediate_sprl"),
         (final_table,),
     ),
     "table5": Experiment(
         "Table 5, half-cheetah: final curriculum means",
         ("halfcheetah",),
-        ("rm_sprl", "intermediate_sprl"),
+        ("rm_sprl", "rm_sprl_published", "intermediate_sprl"),
         (final_means,),
     ),
     "compare_published": Experiment(
@@ -719,6 +910,31 @@ def reproduce_command(
     return shlex.join([*command, *(["--", *overrides] if overrides else [])])
 
 
+def _seed_ranges(seeds: Sequence[int]) -> str:
+    """``[1, 2, 3, 5]`` as ``1–3, 5``."""
+    spans: list[list[int]] = []
+    for seed in sorted(seeds):
+        if spans and seed == spans[-1][1] + 1:
+            spans[-1][1] = seed
+        else:
+            spans.append([seed, seed])
+    return ", ".join(f"{a}–{b}" if b > a else f"{a}" for a, b in spans)
+
+
+def _not_run(runs: dict[str, list[Run]]) -> list[str]:
+    """Per case and teacher, the seeds that have no run directory, as one line each."""
+    lines = []
+    for case, case_runs in runs.items():
+        for teacher in dict.fromkeys(r.teacher for r in case_runs):
+            seeds = [r.seed for r in case_runs if r.teacher == teacher and r.status == MISSING]
+            if seeds:
+                lines.append(
+                    f"{CASE_NAMES.get(case, case)}, {_label(teacher)} (`{teacher}`): "
+                    f"seed{'s' if len(seeds) > 1 else ''} {_seed_ranges(seeds)}"
+                )
+    return lines
+
+
 def make_products(
     name: str,
     budget: str,
@@ -744,14 +960,18 @@ def make_products(
     ]
     if finished:
         lines += [product(exp, name, runs, out) for product in exp.products]
-    unfinished = [r for r in every if not r.finished]
-    if unfinished:
+    started = [r for r in every if not r.finished and r.status != MISSING]
+    if started:
         lines.append("Runs left out (not finished):\n")
         lines.append(
             bullet_list(
-                f"`{r.path}`: {r.status}{f' ({r.detail})' if r.detail else ''}" for r in unfinished
+                f"`{r.path}`: {r.status}{f' ({r.detail})' if r.detail else ''}" for r in started
             )
         )
+    not_run = _not_run(runs)
+    if not_run:
+        lines.append(f"Not run (no run directory under `{runs_root}`):\n")
+        lines.append(bullet_list(not_run))
     text = section(exp.title, "\n".join(lines) + "\n", 2)
     (out / f"{name}.md").write_text(text)
     return text

@@ -66,3 +66,61 @@ CLAIMS = {
         ),
     ),
 }
+
+
+@dataclass(frozen=True)
+class SupplementTable:
+    """A supplement table of one entry per seed and method, as printed: what the published
+    code's runs ended with. Its rows are keyed by the rmsprl teacher that runs the same
+    estimator (the paper's RM-guided SPRL is ``rm_sprl_published``)."""
+
+    title: str
+    claim: str  # what the supplement says the table shows
+    rows: dict[str, tuple[tuple[float, ...], ...]]  # teacher → per seed, seeds 1..10
+
+
+# Each rmsprl teacher and the supplement row it is set beside: the corrected estimator beside
+# the published one's numbers, since the paper has no other.
+SUPPLEMENT_ROW = {
+    "rm_sprl": "rm_sprl_published",
+    "rm_sprl_published": "rm_sprl_published",
+    "intermediate_sprl": "intermediate_sprl",
+}
+
+TABLE4 = SupplementTable(
+    title="the supplement's Table 4: the final policies' expected discounted return and success",
+    claim=(
+        "RM-guided SPRL's final policies succeed in every run; in the last run of Intermediate "
+        "SPRL the agent fails to learn a policy that completes the task (B.2.3)"
+    ),
+    rows={
+        "rm_sprl_published": (
+            (455.37, 1.00), (472.31, 1.00), (479.13, 1.00), (506.75, 1.00), (446.76, 0.99),
+            (472.85, 1.00), (501.31, 1.00), (467.63, 1.00), (507.10, 1.00), (499.94, 1.00),
+        ),
+        "intermediate_sprl": (
+            (475.57, 1.00), (488.74, 1.00), (467.48, 1.00), (475.58, 1.00), (492.25, 1.00),
+            (509.89, 1.00), (485.06, 1.00), (493.68, 1.00), (492.13, 1.00), (-0.47, 0.00),
+        ),
+    },
+)  # fmt: skip
+
+TABLE5 = SupplementTable(
+    title="the supplement's Table 5: the final iteration's context distribution mean",
+    claim=(
+        "every RM-guided SPRL curriculum reaches the target's mean (4, 7, 10); in the last run "
+        "of Intermediate SPRL the curriculum does not converge to the target (B.2.3)"
+    ),
+    rows={
+        "rm_sprl_published": (
+            (3.99, 7.00, 9.99), (3.99, 6.99, 9.99), (4.00, 6.99, 9.99), (4.00, 7.00, 9.99),
+            (4.00, 6.99, 9.99), (4.00, 7.00, 9.99), (4.00, 7.00, 9.99), (3.99, 6.99, 9.997),
+            (3.99, 6.99, 10.00), (3.99, 7.00, 9.99),
+        ),
+        "intermediate_sprl": (
+            (3.98, 6.98, 9.98), (3.99, 6.98, 9.99), (3.96, 6.97, 9.94), (3.95, 6.96, 9.96),
+            (3.99, 6.99, 9.99), (3.98, 6.97, 9.98), (3.98, 6.99, 9.99), (3.98, 6.97, 9.97),
+            (3.98, 6.98, 9.99), (0.11, 1.44, 3.74),
+        ),
+    },
+)  # fmt: skip

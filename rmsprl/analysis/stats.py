@@ -231,16 +231,32 @@ def holm(p_values: ArrayLike) -> np.ndarray:
     return adjusted
 
 
+def binomial_interval(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """The exact (Clopper–Pearson) ``level`` interval of a success probability from ``k``
+    successes in ``n`` trials — seeds that succeeded of the seeds run: (low, high); NaN, NaN
+    for no trial."""
+    if n < 1:
+        return math.nan, math.nan
+    ci = scipy_stats.binomtest(k, n).proportion_ci(confidence_level=level, method="exact")
+    return float(ci.low), float(ci.high)
+
+
+def count_test(k_a: int, n_a: int, k_b: int, n_b: int, alternative: str = "two-sided") -> float:
+    """Fisher's exact test of ``k_a`` successes in ``n_a`` against ``k_b`` in ``n_b``: the
+    p-value (``alternative="greater"``: that ``a`` succeeds more often); NaN when a side has no
+    trial."""
+    if n_a < 1 or n_b < 1:
+        return math.nan
+    table = [[k_a, k_b], [n_a - k_a, n_b - k_b]]
+    return float(scipy_stats.fisher_exact(table, alternative=alternative).pvalue)
+
+
 def reached_count_test(a: ArrayLike, b: ArrayLike) -> float:
     """Fisher's exact test, two-sided, of how many seeds of each side reached a level (a finite
     time; NaN is never): the p-value, NaN when a side has no seed. For an outcome that is all or
     nothing per seed this is the test that asks whether the two reach it as often."""
     a, b = (np.asarray(v, dtype=float) for v in (a, b))
-    if not len(a) or not len(b):
-        return math.nan
-    hits = [int(np.isfinite(a).sum()), int(np.isfinite(b).sum())]
-    table = [hits, [len(a) - hits[0], len(b) - hits[1]]]
-    return float(scipy_stats.fisher_exact(table).pvalue)
+    return count_test(int(np.isfinite(a).sum()), len(a), int(np.isfinite(b).sum()), len(b))
 
 
 def reached_count_power(
