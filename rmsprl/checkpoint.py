@@ -12,7 +12,7 @@ complete checkpoint intact; only the newest ``keep`` are kept.
 The manifest is plain JSON and is checked before anything is unpickled: a checkpoint whose
 files were swapped (from another iteration or another run), truncated or replaced is refused in
 one line instead of loaded. It does not make a checkpoint from someone else safe to load: the
-pickles in it run code when loaded (README, "Running other people's files").
+pickles in it run code when loaded (docs/security.md).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 Every bound is far above what the supplement's budgets use (the largest, in brackets), so no
 published setting comes near one; a value above a bound is refused before any work, in one line
-(README, "Bad input"). These are properties of the software, not hyperparameters: a study that
+(docs/configs.md, "Bad input"). These are properties of the software, not hyperparameters: a study that
 needs more changes them here.
 """
 

@@ -30,7 +30,7 @@ def load(case: str, teacher: str = "rm_sprl") -> DictConfig:
     """The composed config of one (case, method) with the paper's budget and protocol.
 
     The tables are the supplement's, so they are rendered from ``protocol=paper``; where the
-    published code differs (README, "Two protocols") the default protocol runs other values.
+    published code differs (docs/protocols.md) the default protocol runs other values.
     """
     overrides = [f"case={case}", f"teacher={teacher}", "budget=paper", "protocol=paper"]
     return compose_config(overrides)

@@ -2,7 +2,7 @@
 # cevahir-koprulu/rm-guided-sprl at "UAI final version" (66bb40e); its envs, experiment files
 # and teachers are the same at its head (4752f5b). Each value is read by the option that names
 # it (teacher.*); what depends on the case is in conf/protocol_case/published_<case>.yaml. The
-# README's protocol table gives every item with the file it comes from. A protocol changes the
+# protocol table of docs/protocols.md gives every item with the file it comes from. A protocol changes the
 # task and the schedules, never the estimator a teacher uses (rm_sprl keeps its gradient).
 name: published
 self_paced:
