@@ -2,8 +2,8 @@
 
 Every bound is far above what the supplement's budgets use (the largest, in brackets), so no
 published setting comes near one; a value above a bound is refused before any work, in one line
-(docs/configs.md, "Bad input"). These are properties of the software, not hyperparameters: a study that
-needs more changes them here.
+(docs/configs.md, "Bad input"). These are properties of the software, not hyperparameters: a
+study that needs more changes them here.
 """
 
 from __future__ import annotations

@@ -155,6 +155,22 @@ def test_tables_4_and_5_list_every_seed_beside_the_supplement(tmp_path):
     assert "RM-guided SPRL, published (constant weights) (`rm_sprl_published`): seeds 1–2" in text5
 
 
+def test_tables_read_iteration_240_as_the_published_code_does(tmp_path):
+    """The published code saves its model every 10 iterations from 0, so its tables read
+    iteration 240 of 250: the row there, not the last one."""
+    success = [None] * 250
+    success[239], success[249] = 1.0, 0.0  # 100 % at 240, 0 % at 250
+    rows = curve_rows(success, [None if s is None else 400.0 + 100 * s for s in success], dim=3)
+    write_run(tmp_path, "halfcheetah", "rm_sprl", 1, rows)
+    out = tmp_path / "out"
+    make_products("table4", "quick", [1], tmp_path, out)
+    make_products("table5", "quick", [1], tmp_path, out)
+    ours = pd.read_csv(out / "table4.csv").set_index("Source").loc["rmsprl"]
+    assert ours.iloc[0]["Seed 1"] == "500.00 100%"  # iteration 240's evaluation
+    means = pd.read_csv(out / "table5.csv").set_index("Source").loc["rmsprl"]
+    assert means.iloc[0]["Seed 1"] == "23.90 24.90 25.90"  # curve_rows: 0.1 · (240 − 1) + i
+
+
 def test_figure5_has_one_panel_per_case_and_the_runs_not_run_are_listed(tmp_path):
     for case, dim in (("swimmer", 2), ("halfcheetah", 3)):
         for teacher in ("spdl", "intermediate_sprl", "rm_sprl"):

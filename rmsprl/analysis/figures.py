@@ -582,6 +582,19 @@ def _curricula_reach(teachers: Sequence[str], runs: Sequence[Run], name: str, ou
 # (Table 5: the supplement's converged runs are within 0.06, its failed one 6.3 away).
 SUCCEEDED = 0.9
 CONVERGED = 0.1
+# The iteration the supplement's tables read: the published code saves its model and teacher
+# every 10 iterations from iteration 0, so of its 250 the last saved is after 240, and its
+# plotting scripts take that one as final. A run shorter than this is read at its last row.
+TABLE_ITERATION = 240
+
+
+def _table_row(r: Run, subset: str | None = None) -> pd.Series:
+    """The row of ``r`` the tables read: at ``TABLE_ITERATION``, or the last one before it
+    (with ``subset``, the last with that column measured)."""
+    m = r.metrics if subset is None else r.metrics.dropna(subset=[subset])
+    return m[m.iteration <= TABLE_ITERATION].iloc[-1]
+
+
 SUPPLEMENT = "the supplement (published code)"
 
 
@@ -728,8 +741,8 @@ def final_table(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Pat
     (case,) = exp.cases
 
     def final(r: Run) -> tuple[float, float]:
-        last = r.metrics.dropna(subset=["eval_return"]).iloc[-1]
-        return float(last.eval_return), float(last.eval_success)
+        row = _table_row(r, "eval_return")
+        return float(row.eval_return), float(row.eval_success)
 
     rows = _per_seed(exp, runs[case], TABLE4, final)
     table = _per_seed_table(rows, lambda v: f"{v[0]:.2f} {v[1]:.0%}", out / f"{name}.csv")
@@ -740,9 +753,13 @@ def final_table(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Pat
     episodes = _eval_episodes(runs[case])
     note = (
         f"\nEach cell: the expected discounted return (γ = {_gamma(runs[case])}) and the success "
-        f"rate of the final policy, stochastic actions, one episode on each of {episodes} "
-        "contexts from the target distribution — as the published code evaluates (10 contexts, "
-        "one run each, `deterministic=False`, the discounted return of its reward buffer).\n\n"
+        f"rate of the policy at iteration {TABLE_ITERATION} (the last the published code saves, "
+        "which its tables read), stochastic actions, one episode on each of "
+        f"{episodes} contexts from the target distribution — as the published code evaluates "
+        "at its final commit (10 contexts, one episode each, `deterministic=False`, the "
+        "discounted return from t = 0). The supplement's 99 % (RM-guided seed 5) needs 100 "
+        "episodes or more: its runs were evaluated on more contexts than that commit's 10, "
+        "so its shares are finer-grained than ours.\n\n"
         f"Seeds whose final policy succeeds (evaluation success ≥ {SUCCEEDED:.0%}), with the "
         "exact (Clopper–Pearson) 95 % interval of the share:\n\n"
     )
@@ -758,8 +775,8 @@ def final_means(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Pat
     target = np.asarray(run_target(case, runs[case]).mean)
 
     def mean(r: Run) -> tuple[float, ...]:
-        last = r.metrics.iloc[-1]
-        return tuple(float(last[f"teacher_mean_{i}"]) for i in range(len(target)))
+        row = _table_row(r)
+        return tuple(float(row[f"teacher_mean_{i}"]) for i in range(len(target)))
 
     rows = _per_seed(exp, runs[case], TABLE5, mean)
     table = _per_seed_table(rows, lambda v: " ".join(f"{x:.2f}" for x in v), out / f"{name}.csv")
@@ -772,7 +789,8 @@ def final_means(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Pat
     )
     goal = ", ".join(f"{m:g}" for m in target)
     note = (
-        f"\nThe target distribution's mean is ({goal}). Curricula whose final mean is within "
+        f"\nThe mean at iteration {TABLE_ITERATION} (the last the published code saves). "
+        f"The target distribution's mean is ({goal}). Curricula whose mean is within "
         f"{CONVERGED:g} of it in every coordinate, with the exact (Clopper–Pearson) 95 % "
         "interval of the share:\n\n"
     )
