@@ -5,10 +5,11 @@ the launcher one job per seed. :func:`group_jobs` puts the jobs whose configs di
 ``seed`` into one group (at most ``max_seeds`` each) when their runner trains seeds in lockstep
 (:func:`rmsprl.build.groups_seeds`); every other job is a group of its own, run as the
 basic launcher runs it. :func:`run_group` runs one group as ``python -m rmsprl`` runs one job,
-for each of its seeds: the same checks and one-line refusals (a refused seed fails alone, the
-others run), the run directory's lock, Hydra's metadata, the log file (each seed's
-``rmsprl.log`` holds the group's lines and its own seed's), the failure record, and a
-:class:`~hydra.core.utils.JobReturn` per job with the run's final evaluation return.
+through the same steps of a job's life (:mod:`rmsprl.jobs`), for each of its seeds: the same
+checks and one-line refusals (a refused seed fails alone, the others run), the run directory's
+lock, Hydra's metadata, the log file (each seed's ``rmsprl.log`` holds the group's lines and
+its own seed's), the failure record, and a :class:`~hydra.core.utils.JobReturn` per job with
+the run's final evaluation return.
 """
 
 from __future__ import annotations
@@ -27,8 +28,8 @@ from hydra.core.utils import JobReturn, JobRuntime, JobStatus, configure_log, ru
 from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 
-from rmsprl import __main__ as app
 from rmsprl import build, hydra_run
+from rmsprl import jobs as lifecycle
 from rmsprl.errors import RunError
 from rmsprl.run_directory import plan_start
 from rmsprl.seed_group import SeedRun
@@ -76,7 +77,7 @@ def run_group(
     callbacks = hydra_context.callbacks
     with contextlib.ExitStack() as stack:
         for job in sorted(jobs, key=lambda j: str(j.output_dir)):  # one order: no deadlock
-            stack.enter_context(app.exclusive(job.output_dir))
+            stack.enter_context(lifecycle.exclusive(job.output_dir))
         for job in jobs:
             job.activate()
             callbacks.on_job_start(config=job.config, task_function=task_function)
@@ -93,30 +94,32 @@ def _run_accepted(jobs: list[_Job], stack: contextlib.ExitStack) -> None:
     for job in jobs:
         job.activate()
         stack.enter_context(hydra_run.log_file(job.output_dir, seed=job.run.seed))
-        app.record_start(job.task, job.output_dir, job.plan)
-        app.log_start(job.task, job.output_dir, job.task.runner.iterations, job.task.runner.n_step)
+        lifecycle.record_start(job.task, job.output_dir, job.plan)
+        lifecycle.log_start(
+            job.task, job.output_dir, job.task.runner.iterations, job.task.runner.n_step
+        )
     try:
-        with app.refusals(jobs[0].task):
+        with lifecycle.refusals(jobs[0].task):
             group = build.group_runner([job.parts for job in jobs])
         results = group.run([job.plan for job in jobs])
-    except app.RunFailed as err:  # cannot happen to configs checked one by one, but for a bug
+    except lifecycle.RunFailed as err:  # cannot happen to configs checked one by one, but for a bug
         for job in jobs:
             job.fail(err)
         return
     except RunError as err:
-        failed = app.RunFailed(3, f"run stopped: {err}")
+        failed = lifecycle.stopped(err)
         log.error("%s", failed)
         for job in jobs:
             job.fail(failed)
         return
     except Exception as err:
         for job in jobs:
-            app.record_failure(job.output_dir, 1, f"{type(err).__name__}: {err}")
+            lifecycle.record_failure(job.output_dir, 1, f"{type(err).__name__}: {err}")
             job.result.return_value = err
             job.result.status = JobStatus.FAILED
         return
     for job, rows in zip(jobs, results, strict=True):
-        job.result.return_value = app.final_return(rows)
+        job.result.return_value = lifecycle.final_return(rows)
         job.result.status = JobStatus.COMPLETED
 
 
@@ -159,21 +162,21 @@ class _Job:
         """Every check of this seed's start (as a single run's); False when refused."""
         self.activate()
         try:
-            with app.refusals(self.task):
+            with lifecycle.refusals(self.task):
                 self.parts = build.build_seed_run(self.task, self.output_dir)
                 self.plan = plan_start(
                     self.output_dir, self.run.run_config, self.task.runner.iterations
                 )
-        except app.RunFailed as err:
+        except lifecycle.RunFailed as err:
             log.error("%s", err)
-            app.record_refusal(self.task, self.output_dir, err)
+            lifecycle.record_refusal(self.task, self.output_dir, err)
             self.result.return_value = err
             self.result.status = JobStatus.FAILED
             return False
         return True
 
-    def fail(self, err: app.RunFailed) -> None:
-        app.record_failure(self.output_dir, err.code, str(err))
+    def fail(self, err: lifecycle.RunFailed) -> None:
+        lifecycle.record_failure(self.output_dir, err.code, str(err))
         self.result.return_value = err
         self.result.status = JobStatus.FAILED
 

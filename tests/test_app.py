@@ -13,8 +13,8 @@ import pytest
 from conftest import CONF, TINY, run_app
 
 from rmsprl import run_files
-from rmsprl.__main__ import RunFailed, check
 from rmsprl.build import build_runner
+from rmsprl.jobs import RunFailed, check
 from rmsprl.run_files import TIMING_COLUMNS, metric_columns
 from rmsprl.teachers import ALPGMMTeacher, DefaultTeacher, GoalGANTeacher, SelfPacedTeacher
 

@@ -3,6 +3,7 @@ editable) into a fresh venv, runs the app through the console script and ``pytho
 from a directory that is not this checkout, with the configs and the grid searches it carries.
 """
 
+import re
 import subprocess
 import sys
 import sysconfig
@@ -88,3 +89,19 @@ def test_the_installed_app_finds_its_sweeps_and_launcher(installed):
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
     assert "teacher.k_offset: 60,70" in result.stdout
+
+
+def test_no_module_of_the_package_imports_the_entry_point():
+    """The job's life is `rmsprl.jobs`'s: the entry point `rmsprl.__main__` is imported by
+    nothing in the package (a launcher's worker process imports `rmsprl.jobs` instead)."""
+    package = REPO / "rmsprl"
+    importers = [
+        str(path.relative_to(REPO))
+        for path in package.rglob("*.py")
+        if path.name != "__main__.py"
+        and re.search(
+            r"from rmsprl import __main__|import rmsprl\.__main__|from rmsprl\.__main__",
+            path.read_text(),
+        )
+    ]
+    assert importers == []

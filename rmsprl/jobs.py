@@ -1,0 +1,185 @@
+"""A job's life, for every driver of a run: accept, start, finish, fail.
+
+``python -m rmsprl`` (:mod:`rmsprl.__main__`) runs one job per process, the seed-groups
+launcher (:mod:`rmsprl.seed_group_jobs`) several seeds' jobs in one; both go through these
+steps, so that a job ends the same way whichever ran it:
+
+- **accept**: :func:`check` — every check of a start, the config's and the run directory's,
+  nothing written; a refusal is :class:`RunFailed` with exit code 2 (:func:`refusals`) and
+  :func:`record_refusal` keeps it where no run is;
+- **start**: :func:`exclusive` (the run directory's lock), :func:`record_start` (Hydra's
+  metadata, the provenance), :func:`log_start`;
+- **finish**: :func:`final_return`, the job's result for a sweeper;
+- **fail**: :func:`stopped` (a run error as exit code 3), :func:`record_failure`.
+
+Importing this module registers the resolvers the app's configs use and the schemas they
+extend, so that a launcher's worker process resolves a job's config as the app does. Nothing
+heavy is imported: torch, SB3, the envs and JAX come with :mod:`rmsprl.build`, once the config
+has passed the checks that need none of them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import logging
+from collections.abc import Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from rmsprl import atomic, cli_help, hydra_run, run_directory, run_files, schema
+from rmsprl.checkpoint import CheckpointError
+from rmsprl.config_errors import field_as_written
+from rmsprl.errors import ConfigError, RunError
+from rmsprl.provenance import git_commit
+from rmsprl.run_directory import FINISHED, StartPlan
+from rmsprl.run_files import FAILURE_FILE, LOCK_FILE, PROVENANCE_FILE
+
+if TYPE_CHECKING:
+    from rmsprl.runner import CurriculumRunner
+    from rmsprl.seed_group import OneSeedGroup
+
+log = logging.getLogger("rmsprl")
+
+# hydra.run.dir and hydra.sweep.subdir: a run's directory, laid out by rmsprl.run_files.
+OmegaConf.register_new_resolver("rmsprl_run_path", run_files.run_path, replace=True)
+# --help's text (conf/hydra/help/rmsprl.yaml).
+OmegaConf.register_new_resolver("rmsprl_help", cli_help.help_text, replace=True)
+# The schemas the config files extend (defaults: - /schema/<group>/<name>).
+schema.register_configs()
+
+
+class RunFailed(Exception):
+    """A run stopped on bad input (exit code 2) or on a run error (exit code 3).
+
+    A single run exits with ``code``; in a multirun the exception is the job's result, so that
+    Hydra's launchers record the job as failed and run the others (``sys.exit`` would end the
+    whole sweep).
+    """
+
+    def __init__(self, code: int, message: str) -> None:
+        super().__init__(code, message)  # both in ``args``: submitit pickles job results
+        self.code = code
+
+    def __str__(self) -> str:
+        return str(self.args[1])
+
+
+@contextlib.contextmanager
+def refusals(cfg: DictConfig) -> Iterator[None]:
+    """A refused start as :class:`RunFailed` (exit code 2): one line naming the field as the
+    user wrote it, or what in the run directory stops the start."""
+    try:
+        yield
+    except CheckpointError as err:
+        raise RunFailed(2, f"cannot resume: {err}") from None
+    except ConfigError as err:
+        raise RunFailed(
+            2, f"invalid config: {field_as_written(cfg, err.field)}: {err.message}"
+        ) from None
+
+
+def check(cfg: DictConfig, output_dir: Path) -> tuple[CurriculumRunner | OneSeedGroup, StartPlan]:
+    """Every check of a start, the config's and the run directory's; nothing is written.
+
+    Raises :class:`RunFailed` (exit code 2), see :func:`refusals`.
+    """
+    with refusals(cfg):
+        schema.check(cfg)
+        from rmsprl import build  # the heavy imports, only for a config that passed
+
+        runner = build.build_runner(cfg, output_dir)
+        return runner, runner.plan()
+
+
+def record_refusal(cfg: DictConfig, output_dir: Path, err: RunFailed) -> None:
+    """A directory that holds a run stays exactly as it was. One that holds none (a sweep's
+    new job) records the refusal, for the reports."""
+    if not run_directory.holds_a_run(output_dir):
+        with contextlib.suppress(OSError):
+            hydra_run.write_metadata(output_dir, cfg)
+        record_failure(output_dir, err.code, str(err))
+
+
+def record_start(cfg: DictConfig, output_dir: Path, plan: StartPlan) -> None:
+    """What an accepted start writes first: Hydra's metadata and the provenance of a run that
+    is not finished; no failure record of an earlier attempt stays."""
+    with contextlib.suppress(OSError):
+        (output_dir / FAILURE_FILE).unlink(missing_ok=True)  # this attempt's outcome replaces it
+    if plan.kind != FINISHED:
+        hydra_run.write_metadata(output_dir, cfg)
+        if not (output_dir / PROVENANCE_FILE).exists():
+            # The code that started the run, for the reports made from it (rmsprl.analysis).
+            provenance = json.dumps({"commit": git_commit()}) + "\n"
+            atomic.write_text(output_dir / PROVENANCE_FILE, provenance)
+
+
+def run(
+    cfg: DictConfig, output_dir: Path, runner: CurriculumRunner | OneSeedGroup, plan: StartPlan
+) -> float:
+    """Run (or resume, or find finished) one accepted run; return its final evaluation return.
+
+    The return value is what a sweeper that optimises (Optuna) records for the job.
+    """
+    record_start(cfg, output_dir, plan)
+    log_start(cfg, output_dir, runner.iterations, runner.n_step)
+    try:
+        rows = runner.run(plan)
+    except RunError as err:
+        raise stopped(err) from None
+    return final_return(rows)
+
+
+def stopped(err: RunError) -> RunFailed:
+    """A run that stopped on an error it reports (a diverged loss, a full disk) as the job's
+    failure: exit code 3, one line."""
+    return RunFailed(3, f"run stopped: {err}")
+
+
+def log_start(cfg: DictConfig, output_dir: Path, iterations: int, n_step: int) -> None:
+    choices = HydraConfig.get().runtime.choices
+    log.info(
+        "case %s | teacher %s | %s MDP | seed %s | %d iterations x %d steps -> %s",
+        choices.get("case"),
+        choices.get("teacher"),
+        "product" if cfg.env.get("product") else "plain",
+        cfg.seed,
+        iterations,
+        n_step,
+        output_dir,
+        extra={"seed": cfg.seed},
+    )
+
+
+def final_return(rows: list[dict[str, Any]]) -> float:
+    """A run's result for a sweeper: its last evaluation's return."""
+    return float(rows[-1].get("eval_return", float("nan"))) if rows else float("nan")
+
+
+def record_failure(output_dir: Path, code: int, error: str) -> None:
+    with contextlib.suppress(OSError):  # an unwritable directory is already the error reported
+        record = json.dumps({"exit_code": code, "error": error})
+        atomic.write_text(output_dir / FAILURE_FILE, record)
+
+
+@contextlib.contextmanager
+def exclusive(output_dir: Path) -> Iterator[None]:
+    """Hold the run directory's lock: a second process on the same run waits for the first.
+
+    Two figure targets (or two launches of one) can need the same run; the second then finds
+    it finished, or resumes it, instead of writing into it at the same time.
+    """
+    with (output_dir / LOCK_FILE).open("a") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            log.info("%s is being run by another process; waiting for it", output_dir)
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
