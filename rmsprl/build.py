@@ -67,7 +67,7 @@ def build_seed_run(
         train_env=train_env,
         evaluator=evaluator,
         output_dir=Path(output_dir),
-        run_config=OmegaConf.to_container(cfg, resolve=True),
+        run_config=OmegaConf.to_container(cfg, resolve=True, enum_to_str=True),
     )
     return run, make_learner, make_runner
 

@@ -24,6 +24,7 @@ import inspect
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
 
 from hydra import compose, initialize_config_dir
@@ -108,6 +109,63 @@ class GaussianConfig:
 
 # ------------------------------------------------------------------------------------- teachers
 
+# A self-paced teacher's choices, each a type: Hydra refuses any other value as it composes
+# the config, naming the allowed ones; the teacher dispatches on the members. Where the
+# published code and the supplement's text differ, conf/protocol/<name>.yaml sets the choice.
+
+
+class Estimator(StrEnum):
+    """``teacher.estimator``: the return estimate the update maximises."""
+
+    episode = "episode"  # Ĵ, the episode returns importance-weighted (SPDL, Intermediate SPRL)
+    rm = "rm"  # Ĵ_RM, the RM-decomposed returns, with their gradient (RM-guided SPRL)
+    rm_published = "rm_published"  # Ĵ_RM held constant in the optimisation, as published
+
+
+class AlphaPerformance(StrEnum):
+    """``teacher.alpha_performance``: how α reads the mean return."""
+
+    clip = "clip"  # max(0, ·): the supplement, the published RM-guided teacher
+    abs = "abs"  # |·|: the published SPDL and Intermediate SPRL teacher
+
+
+class AlphaOffset(StrEnum):
+    """``teacher.alpha_offset``: the first update with α > 0."""
+
+    after_k_alpha = "after_k_alpha"  # update K_α + 1 (the supplement)
+    at_k_alpha = "at_k_alpha"  # update K_α (the published alpha function)
+
+
+class TrustRegionKL(StrEnum):
+    """``teacher.trust_region_kl``: which way the trust region's KL runs."""
+
+    new_old = "new_old"  # KL(ρ_new ‖ ρ_old) ≤ ε (the supplement)
+    old_new = "old_new"  # KL(ρ_old ‖ ρ_new) ≤ ε (the published old_kl_con)
+
+
+class WarmupEpisodes(StrEnum):
+    """``teacher.warmup_episodes``: the episodes of the iterations before K_OFFSET."""
+
+    drop = "drop"  # unused; the first update, at K_OFFSET + 1, sees that iteration's
+    keep = "keep"  # held; the first update, at the end of K_OFFSET, sees every one (published)
+
+
+class WeightDensity(StrEnum):
+    """``teacher.importance_weights``: the densities in the importance weights."""
+
+    truncated = "truncated"  # the Gaussians truncated to the context box, as contexts are drawn
+    gaussian = "gaussian"  # the untruncated Gaussians (the published code)
+
+
+CHOICES: dict[str, type[StrEnum]] = {
+    "estimator": Estimator,
+    "alpha_performance": AlphaPerformance,
+    "alpha_offset": AlphaOffset,
+    "trust_region_kl": TrustRegionKL,
+    "warmup_episodes": WarmupEpisodes,
+    "importance_weights": WeightDensity,
+}
+
 
 @dataclass
 class OptimizerConfig:
@@ -127,8 +185,8 @@ class SelfPacedTeacherConfig:
     """ρ_0, the distribution the curriculum starts from"""
     target: Any = nested(GaussianConfig)
     """μ, the distribution the curriculum moves to"""
-    estimator: str = MISSING
-    """episode (SPDL), intermediate (its per-transition variant) or rm (Ĵ_RM)"""
+    estimator: Estimator = MISSING
+    """episode (Ĵ: SPDL, Intermediate SPRL), rm (Ĵ_RM) or rm_published (Ĵ_RM, gradient cut)"""
     epsilon: float = bounded(_POSITIVE)
     """ε, the trust region's bound on the KL of one update"""
     zeta: float = bounded(_NON_NEGATIVE)
@@ -145,19 +203,19 @@ class SelfPacedTeacherConfig:
     """the discount of the returns the teacher estimates"""
     optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
     """the constrained update's optimiser"""
-    alpha_performance: str = "clip"
+    alpha_performance: AlphaPerformance = AlphaPerformance.clip
     """how α reads the return: clip (max(0, ·)) or abs (|·|)"""
     alpha_discount: bool = True
     """α's numerator is γ · mean return (true) or the mean return (false)"""
     alpha_max: float | None = bounded(Bound(0, math.inf, low_open=True, nullable=True), None)
     """an upper bound on α, or null"""
-    alpha_offset: str = "after_k_alpha"
+    alpha_offset: AlphaOffset = AlphaOffset.after_k_alpha
     """after_k_alpha or at_k_alpha: the update from which α > 0"""
-    trust_region_kl: str = "new_old"
+    trust_region_kl: TrustRegionKL = TrustRegionKL.new_old
     """new_old: KL(ρ_new ‖ ρ_old) <= ε; old_new: KL(ρ_old ‖ ρ_new)"""
-    warmup_episodes: str = "drop"
+    warmup_episodes: WarmupEpisodes = WarmupEpisodes.drop
     """drop or keep the episodes of the iterations before K_OFFSET"""
-    importance_weights: str = "truncated"
+    importance_weights: WeightDensity = WeightDensity.truncated
     """truncated (the densities of the Gaussians truncated to the context bounds) or gaussian"""
 
 

@@ -1,9 +1,10 @@
 """Each config key declared once: the schemas every group option extends, and their docs."""
 
 import dataclasses
+import re
 
 import pytest
-from conftest import CONF
+from conftest import CONF, REPO
 from omegaconf import OmegaConf
 
 from rmsprl import schema
@@ -45,3 +46,62 @@ def test_field_docs_read_the_string_below_each_field_and_inherit():
     assert docs["updates_per_call"].startswith("gradient steps per jitted call")
     assert docs["learning_rate"] == "Adam's learning rate, every network"  # from SACConfig
     assert "\n" not in docs["updates_per_call"]
+
+
+@pytest.mark.parametrize(("field", "kind"), list(schema.CHOICES.items()))
+def test_a_teacher_choice_is_a_type_hydra_checks_as_it_composes(compose_config, field, kind):
+    """A self-paced teacher's choice off its type is refused as the config is composed, with
+    the allowed values; each allowed one composes, and reaches the teacher as its member."""
+    base = ["teacher=rm_sprl"]
+    for value in kind:
+        cfg = compose_config(*base, f"teacher.{field}={value}")
+        assert cfg.teacher[field] is value
+    with pytest.raises(Exception) as err:
+        compose_config(*base, f"teacher.{field}=bogus")
+    causes, cause = [], err.value
+    while cause is not None:
+        causes.append(str(cause))
+        cause = cause.__cause__
+    allowed = ", ".join(kind)
+    assert any(f"Invalid value 'bogus', expected one of [{allowed}]" in c for c in causes), causes
+
+
+@pytest.mark.parametrize(("field", "kind"), list(schema.CHOICES.items()))
+def test_a_teacher_built_from_python_refuses_a_choice_in_one_line(field, kind):
+    from test_self_paced import make_teacher
+
+    from rmsprl.errors import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        make_teacher(**{field: "bogus"})
+    assert err.value.field == field
+    assert err.value.message == f"got 'bogus'; allowed: {', '.join(sorted(kind))}"
+
+
+def test_every_choice_the_docs_and_the_configs_name_exists():
+    """`teacher.<choice>=<value>` in the README and docs/, and every choice the protocols and
+    the teacher files set, is a value of the choice's type."""
+    named = []
+    for page in [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]:
+        named += re.findall(r"teacher\.(\w+)=(\w+)", page.read_text())
+    for path in sorted(CONF.glob("**/*.yaml")):
+        node = OmegaConf.to_container(OmegaConf.load(path))
+        named += list(_choices_in(node))
+    checked = [(f, v) for f, v in named if f in schema.CHOICES]
+    assert len(checked) >= 10  # the protocols' and teachers' files are read
+    assert [(f, v) for f, v in checked if v not in set(schema.CHOICES[f])] == []
+
+
+def _choices_in(node):
+    """(key, value) of every string value under a choice's key, nested maps included (the
+    protocol's alpha_performance: {episode: abs, rm: clip}); interpolations left out."""
+    if isinstance(node, dict):
+        for key, value in node.items():
+            if key in schema.CHOICES:
+                values = value.values() if isinstance(value, dict) else [value]
+                yield from ((key, v) for v in values if isinstance(v, str) and "${" not in v)
+            else:
+                yield from _choices_in(value)
+    elif isinstance(node, list):
+        for value in node:
+            yield from _choices_in(value)

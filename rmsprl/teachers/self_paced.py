@@ -20,6 +20,7 @@ from __future__ import annotations
 import logging
 import warnings
 from collections.abc import Callable, Sequence
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -36,6 +37,14 @@ from rmsprl.distributions import (
 from rmsprl.episodes import Episode, EpisodeBatch, episode_from_state, episode_state
 from rmsprl.errors import ConfigError, require
 from rmsprl.reward_machines import ContextMapping
+from rmsprl.schema import (
+    AlphaOffset,
+    AlphaPerformance,
+    Estimator,
+    TrustRegionKL,
+    WarmupEpisodes,
+    WeightDensity,
+)
 from rmsprl.teachers.base import Teacher, distribution_metrics
 
 log = logging.getLogger(__name__)
@@ -159,31 +168,32 @@ def rm_published_return_estimate(
     return constant_in_the_optimisation
 
 
-ESTIMATORS: dict[str, Callable[..., ReturnEstimate]] = {
-    "episode": episode_return_estimate,
-    "rm": rm_return_estimate,
-    "rm_published": rm_published_return_estimate,
+ESTIMATORS: dict[Estimator, Callable[..., ReturnEstimate]] = {
+    Estimator.episode: episode_return_estimate,
+    Estimator.rm: rm_return_estimate,
+    Estimator.rm_published: rm_published_return_estimate,
+}
+# How the iteration's mean discounted return enters α_k.
+ALPHA_PERFORMANCE: dict[AlphaPerformance, Callable[[float], float]] = {
+    AlphaPerformance.clip: lambda mean: max(0.0, mean),
+    AlphaPerformance.abs: abs,
+}
+# The last update (1-based) with α = 0 is K_α, or K_α − 1 (the published `iteration < offset`).
+ALPHA_OFFSETS: dict[AlphaOffset, int] = {AlphaOffset.after_k_alpha: 0, AlphaOffset.at_k_alpha: -1}
+# The trust region's KL between a candidate (m, L) and the update's start (m0, L0).
+TRUST_REGION: dict[TrustRegionKL, Callable[[Tensor, Tensor, Tensor, Tensor], Tensor]] = {
+    TrustRegionKL.new_old: lambda m, c, m0, c0: kl_divergence(m, c, m0, c0),
+    TrustRegionKL.old_new: lambda m, c, m0, c0: kl_divergence(m0, c0, m, c),
 }
 
-# teacher.alpha_performance: how the iteration's mean discounted return enters α_k.
-ALPHA_PERFORMANCE: dict[str, Callable[[float], float]] = {
-    "clip": lambda mean: max(0.0, mean),  # the supplement; the published RM-guided teacher
-    "abs": abs,  # the published SPDL / Intermediate SPRL teacher (self_paced_teacher.py)
-}
-# teacher.alpha_offset: the last update (1-based) with α = 0 is K_α ("after_k_alpha", the
-# supplement) or K_α − 1 ("at_k_alpha", the published alpha function's `iteration < offset`).
-ALPHA_OFFSETS: dict[str, int] = {"after_k_alpha": 0, "at_k_alpha": -1}
-# teacher.trust_region_kl: which way the trust region's KL runs, KL(ρ_new ‖ ρ_old) (the
-# supplement) or KL(ρ_old ‖ ρ_new) (the published teachers' old_kl_con).
-TRUST_REGION_KL = ("new_old", "old_new")
-# teacher.warmup_episodes: what happens to the episodes of the first K_OFFSET iterations.
-#   drop: nothing; the first update, at iteration K_OFFSET + 1, sees that iteration's episodes
-#   keep: held; the first update, at the end of iteration K_OFFSET, sees every episode finished
-#         since the start (the published wrapper's buffer, read and emptied at each update)
-WARMUP_EPISODES = ("drop", "keep")
-# teacher.importance_weights: the densities in the importance weights, of the Gaussian truncated
-# to the context bounds (how contexts are drawn) or of the untruncated one (as published).
-IMPORTANCE_WEIGHTS = ("truncated", "gaussian")
+
+def _choice(field: str, kind: type[StrEnum], value: Any) -> Any:
+    """``value`` as a member of ``kind``; a one-line :class:`ConfigError` naming the allowed
+    values otherwise (Hydra refuses one as it composes; this is for callers from Python)."""
+    try:
+        return kind(value)
+    except ValueError:
+        raise ConfigError(field, f"got {value!r}; allowed: {', '.join(sorted(kind))}") from None
 
 
 def pack(distribution: GaussianContextDistribution) -> np.ndarray:
@@ -300,7 +310,7 @@ class SelfPacedTeacher(Teacher):
     Args:
         initial: ρ(c|ν_0).
         target: φ (sampling truncates it to the context bounds; the KL ignores the truncation).
-        estimator: key of :data:`ESTIMATORS` — ``episode`` (Ĵ), ``rm`` (Ĵ_RM) or
+        estimator: an :class:`~rmsprl.schema.Estimator` — ``episode`` (Ĵ), ``rm`` (Ĵ_RM) or
             ``rm_published`` (Ĵ_RM without its gradient, as published).
         epsilon: trust region, KL(ρ_new ‖ ρ_old) ≤ ε (or KL(ρ_old ‖ ρ_new), ``trust_region_kl``).
         zeta: ζ, the KL-penalty proportion in α_k.
@@ -311,13 +321,15 @@ class SelfPacedTeacher(Teacher):
         kl_lb: D_KL-LB.
         gamma: the learner's discount, for α_k's numerator γ · mean_i R_i.
         optimizer: ``scipy.optimize.minimize`` method and options.
-        alpha_performance: key of :data:`ALPHA_PERFORMANCE`, how the mean return enters α_k.
+        alpha_performance: an :class:`~rmsprl.schema.AlphaPerformance`, how the mean return
+            enters α_k.
         alpha_discount: whether α_k's numerator is γ · mean_i R_i (the supplement) or mean_i R_i.
         alpha_max: an upper bound on α_k (the published 1e5), or None.
-        alpha_offset: key of :data:`ALPHA_OFFSETS`.
-        trust_region_kl: one of :data:`TRUST_REGION_KL`.
-        warmup_episodes: one of :data:`WARMUP_EPISODES`.
-        importance_weights: one of :data:`IMPORTANCE_WEIGHTS`.
+        alpha_offset: an :class:`~rmsprl.schema.AlphaOffset`.
+        trust_region_kl: a :class:`~rmsprl.schema.TrustRegionKL`.
+        warmup_episodes: a :class:`~rmsprl.schema.WarmupEpisodes`.
+        importance_weights: a :class:`~rmsprl.schema.WeightDensity`.
+        (Each choice also as its value, a string.)
 
     The mean is kept inside the context bounds and the Cholesky diagonal at or above σ_LB by
     bounds on the optimisation variables, so both hold by construction; every update reports
@@ -329,7 +341,7 @@ class SelfPacedTeacher(Teacher):
         initial: GaussianContextDistribution,
         target: GaussianContextDistribution,
         *,
-        estimator: str,
+        estimator: Estimator | str,
         epsilon: float,
         zeta: float,
         k_alpha: int,
@@ -338,28 +350,24 @@ class SelfPacedTeacher(Teacher):
         kl_lb: float,
         gamma: float,
         optimizer: dict[str, Any],
-        alpha_performance: str = "clip",
+        alpha_performance: AlphaPerformance | str = AlphaPerformance.clip,
         alpha_discount: bool = True,
         alpha_max: float | None = None,
-        alpha_offset: str = "after_k_alpha",
-        trust_region_kl: str = "new_old",
-        warmup_episodes: str = "drop",
-        importance_weights: str = "truncated",
+        alpha_offset: AlphaOffset | str = AlphaOffset.after_k_alpha,
+        trust_region_kl: TrustRegionKL | str = TrustRegionKL.new_old,
+        warmup_episodes: WarmupEpisodes | str = WarmupEpisodes.drop,
+        importance_weights: WeightDensity | str = WeightDensity.truncated,
         **runtime: Any,
     ) -> None:
         super().__init__(**runtime)
         self._check_in_bounds("initial", initial)
         self._check_in_bounds("target", target)
-        for field, value, allowed in (
-            ("estimator", estimator, ESTIMATORS),
-            ("alpha_performance", alpha_performance, ALPHA_PERFORMANCE),
-            ("alpha_offset", alpha_offset, ALPHA_OFFSETS),
-            ("trust_region_kl", trust_region_kl, TRUST_REGION_KL),
-            ("warmup_episodes", warmup_episodes, WARMUP_EPISODES),
-            ("importance_weights", importance_weights, IMPORTANCE_WEIGHTS),
-        ):
-            if value not in allowed:
-                raise ConfigError(field, f"got {value!r}; allowed: {', '.join(sorted(allowed))}")
+        estimator = _choice("estimator", Estimator, estimator)
+        alpha_performance = _choice("alpha_performance", AlphaPerformance, alpha_performance)
+        alpha_offset = _choice("alpha_offset", AlphaOffset, alpha_offset)
+        trust_region_kl = _choice("trust_region_kl", TrustRegionKL, trust_region_kl)
+        warmup_episodes = _choice("warmup_episodes", WarmupEpisodes, warmup_episodes)
+        importance_weights = _choice("importance_weights", WeightDensity, importance_weights)
         require(epsilon > 0, "epsilon", f"must be > 0, got {epsilon}")
         require(zeta >= 0, "zeta", f"must be >= 0, got {zeta}")
         require(_is_count(k_alpha), "k_alpha", f"must be an integer >= 0, got {k_alpha}")
@@ -395,6 +403,7 @@ class SelfPacedTeacher(Teacher):
         self.alpha_max = None if alpha_max is None else float(alpha_max)
         self.alpha_offset = alpha_offset
         self.trust_region_kl = trust_region_kl
+        self._trust_kl = TRUST_REGION[trust_region_kl]  # chosen once: _optimise does not branch
         self.warmup_episodes = warmup_episodes
         self.importance_weights = importance_weights
         self.iteration = 0
@@ -431,12 +440,16 @@ class SelfPacedTeacher(Teacher):
 
     def _first_update(self) -> int:
         """The iteration of the first update (1-based)."""
-        return max(self.k_offset, 1) if self.warmup_episodes == "keep" else self.k_offset + 1
+        return (
+            max(self.k_offset, 1)
+            if self.warmup_episodes == WarmupEpisodes.keep
+            else self.k_offset + 1
+        )
 
     def update(self, episodes: Sequence[Episode]) -> dict[str, float]:
         self.iteration += 1
         if self.iteration < self._first_update():
-            if self.warmup_episodes == "keep":
+            if self.warmup_episodes == WarmupEpisodes.keep:
                 self.held.extend(episodes)
             return {}
         if self.held:
@@ -485,7 +498,8 @@ class SelfPacedTeacher(Teacher):
         ``old`` is the distribution the batch's contexts were drawn from (the current one).
         """
         old = self.distribution if old is None else old
-        box = (self.low, self.high) if self.importance_weights == "truncated" else None
+        truncated = self.importance_weights == WeightDensity.truncated
+        box = (self.low, self.high) if truncated else None
         estimate = ESTIMATORS[self.estimator](batch, old, self.mapping, box)
         target = self.target.tensors()
 
@@ -529,10 +543,7 @@ class SelfPacedTeacher(Teacher):
         objective = self.objective(batch, alpha)
         loss = _Differentiable(lambda m, c: -objective(m, c), dim)
         start_mean, start_chol = start.tensors()
-        if self.trust_region_kl == "new_old":
-            trust = _Differentiable(lambda m, c: kl_divergence(m, c, start_mean, start_chol), dim)
-        else:
-            trust = _Differentiable(lambda m, c: kl_divergence(start_mean, start_chol, m, c), dim)
+        trust = _Differentiable(lambda m, c: self._trust_kl(m, c, start_mean, start_chol), dim)
         # The optimiser works in units of the start's spread (y = (x - x0) / scale): a mean
         # moves in standard deviations, an off-diagonal entry relative to its row. Near σ_LB a
         # mean step of 1e-3 is already at the trust region's edge, and trust-constr's
