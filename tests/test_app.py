@@ -160,7 +160,10 @@ def comparable(rows: list[dict]) -> list[dict]:
         ("case.mapping={0-1:[0]}", "case.mapping.context_mapping: no entry for (0, 0)"),
         ("env.action_map=diagonal", "env.action_map: got 'diagonal'; allowed: equal_bins, rounded"),
         ("env.box.y=[25,32]", "env.box: got {'x': [10, 15], 'y': [25, 32]}; allowed:"),
-        ("teacher.warmup_episodes=all", "teacher.warmup_episodes: got 'all'; allowed: drop, keep"),
+        (
+            "teacher.warmup_episodes=all",
+            "teacher.warmup_episodes: Invalid value 'all', expected one of [drop, keep]",
+        ),
         ("teacher.alpha_max=-1", "teacher.alpha_max: must be a finite number > 0 or null"),
     ],
 )
