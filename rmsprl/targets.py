@@ -5,8 +5,10 @@ of ``hydra.utils.get_class``); Hydra imports and calls them. Hydra's own block l
 list of known-dangerous names; this allow-list admits only this project's code and the
 libraries it configures (:data:`ALLOWED`), so a sweep file or config from someone else cannot
 run a command through a name the block list misses. ``RMSPRL_ALLOW_ANY_TARGET=1`` in the
-environment lifts it, for your own classes; the environment, unlike a config file, cannot be
-set by the files you are given.
+environment lifts it, for your own classes; it is read when the process starts, so that the files you
+are given cannot set it (not even through ``hydra.job.env_set``). An allowed name that would
+load code of its own choosing is checked too: ``gymnasium.make`` takes a registered env id,
+never an ``EnvSpec`` node or a ``module:`` id.
 
 Two places check: :func:`check_config` walks a run's config before anything is built (in every
 process that builds a run), and :func:`guard_hydra`, installed by ``python -m rmsprl`` before
@@ -18,8 +20,9 @@ from __future__ import annotations
 
 import functools
 import os
+import re
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
@@ -32,7 +35,7 @@ ALLOWED = (
     "rmsprl.",  # this project
     "stable_baselines3.",  # the learner (learner=sac)
     "sbx.",  # learner=sbx_sac
-    "gymnasium.",  # the envs, through gymnasium.make
+    "gymnasium.make",  # the envs, by a registered id (a string: _check_env_id)
     "torch.nn.",  # activation classes (case.sac.activation_fn)
     "flax.linen.",  # their JAX counterparts
     "jax.numpy.",  # what flax.linen's activations are (flax.linen.tanh is jax.numpy.tanh)
@@ -55,9 +58,20 @@ ALLOWED = (
 _LOOKUPS = ("hydra.utils.get_class", "hydra.utils.get_method", "hydra.utils.get_object")
 
 
+def _lift_in(environment: Mapping[str, str]) -> bool:
+    return environment.get(ALLOW_ANY_VARIABLE, "") not in ("", "0")
+
+
+# Read once, when the process starts (this module is imported before Hydra composes a config
+# or applies ``hydra.job.env_set``), so that no config or sweep file can lift the allow-list
+# by setting the variable for its own job.
+LIFTED = _lift_in(os.environ)
+
+
 def lifted() -> bool:
-    """Whether the user lifted the allow-list (``RMSPRL_ALLOW_ANY_TARGET=1``)."""
-    return os.environ.get(ALLOW_ANY_VARIABLE, "") not in ("", "0")
+    """Whether the user lifted the allow-list (``RMSPRL_ALLOW_ANY_TARGET=1`` in the
+    environment the process started with)."""
+    return LIFTED
 
 
 def is_allowed(name: str) -> bool:
@@ -85,11 +99,28 @@ def _walk(node: Any, where: str) -> None:
             path = node.get("path")
             if target in _LOOKUPS and isinstance(path, str) and not is_allowed(path):
                 raise ConfigError(f"{where}.path".lstrip("."), refusal(path))
+            if target == "gymnasium.make" and not lifted():
+                _check_env_id(node.get("id"), f"{where}.id".lstrip("."))
         for key, value in node.items():
             _walk(value, f"{where}.{key}")
     elif isinstance(node, list):
         for i, value in enumerate(node):
             _walk(value, f"{where}[{i}]")
+
+
+# A registered env id, as gymnasium.make reads one: [namespace/]name[-vN]. An id with
+# "module:" imports that module first, and an EnvSpec (a node) loads any entry point: both
+# would let a config run code through an allowed name.
+_ENV_ID = re.compile(r"[A-Za-z0-9_.\-]+(/[A-Za-z0-9_.\-]+)?")
+
+
+def _check_env_id(env_id: Any, where: str) -> None:
+    if not isinstance(env_id, str) or not _ENV_ID.fullmatch(env_id):
+        raise ConfigError(
+            where,
+            f"must be a registered env id ([namespace/]name-vN, no module:), got {env_id!r}; "
+            f"set {ALLOW_ANY_VARIABLE}=1 to lift it for code you trust",
+        )
 
 
 def check_config(cfg: DictConfig) -> None:

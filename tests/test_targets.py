@@ -1,12 +1,14 @@
 """Configs, sweep files and command lines may name only allow-listed ``_target_`` values: a name
 Hydra's block list misses is refused in one line before it is imported or called."""
 
+import os
 import subprocess
 import sys
 
 import pytest
 from conftest import CONF, REPO, TINY, run_app
 
+from rmsprl import targets
 from rmsprl.errors import ConfigError
 from rmsprl.targets import ALLOW_ANY_VARIABLE, check_config
 
@@ -70,5 +72,62 @@ def test_the_allow_list_admits_the_projects_configs_and_can_be_lifted(compose_co
     own = compose_config("+mapping.extra={_target_:my_package.Thing}")
     with pytest.raises(ConfigError, match="mapping.extra._target_: 'my_package.Thing' is not"):
         check_config(own)
-    monkeypatch.setenv(ALLOW_ANY_VARIABLE, "1")
+    monkeypatch.setattr(targets, "LIFTED", True)  # as when the process starts with it set
     check_config(own)
+
+
+def test_an_env_spec_that_loads_a_command_through_gymnasium_make_is_refused(tmp_path):
+    """`gymnasium.make` is allowed, but an `EnvSpec` node as its id loads any entry point
+    (here `os:system`): refused in one line, before anything runs."""
+    witness = tmp_path / "ran"
+    spec = (
+        "{_target_:gymnasium.envs.registration.EnvSpec,id:Evil-v0,entry_point:'os:system',"
+        f"kwargs:{{command:'touch {witness}'}}}}"
+    )
+    result = run_app(
+        f"+mapping.evil={{_target_:gymnasium.make,id:{spec}}}", *TINY, run_dir=tmp_path / "run"
+    )
+    assert result.returncode == 2, result.stderr[-2000:]
+    lines = [line for line in (result.stdout + result.stderr).splitlines() if line.strip()]
+    assert len(lines) == 1, lines
+    assert "invalid config: mapping.evil.id" in lines[0]
+    assert not witness.exists()
+
+
+@pytest.mark.parametrize(
+    ("env_id", "refused"),
+    [("rmsprl/TwoDoor-v0", False), ("Pendulum-v1", False), ("os:system", True), ("a b", True)],
+)
+def test_gymnasium_make_takes_a_registered_env_id_only(compose_config, env_id, refused):
+    cfg = compose_config()
+    cfg.env.id = env_id
+    if refused:
+        with pytest.raises(ConfigError, match="env.id: must be a registered env id"):
+            check_config(cfg)
+    else:
+        check_config(cfg)
+
+
+def test_a_config_cannot_lift_the_allow_list_for_its_own_job(tmp_path):
+    """`hydra.job.env_set` sets the variable in the job's environment, after the process has
+    started: the lift is the process's, so the command is still refused."""
+    witness = tmp_path / "ran"
+    result = run_app(
+        f"+hydra.job.env_set.{ALLOW_ANY_VARIABLE}=1",
+        f"+mapping.evil={{_target_:{RUNS_A_COMMAND},_args_:[touch,{witness}]}}",
+        *TINY,
+        run_dir=tmp_path / "run",
+    )
+    refused_in_one_line(result, "mapping.evil._target_")
+    assert not witness.exists()
+
+
+def test_the_lift_is_read_from_the_environment_the_process_starts_with():
+    lifted = subprocess.run(
+        [sys.executable, "-c", "from rmsprl import targets; print(targets.lifted())"],
+        env={**os.environ, ALLOW_ANY_VARIABLE: "1"},
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert lifted.stdout.strip() == "True"
