@@ -5,10 +5,10 @@ of ``hydra.utils.get_class``); Hydra imports and calls them. Hydra's own block l
 list of known-dangerous names; this allow-list admits only this project's code and the
 libraries it configures (:data:`ALLOWED`), so a sweep file or config from someone else cannot
 run a command through a name the block list misses. ``RMSPRL_ALLOW_ANY_TARGET=1`` in the
-environment lifts it, for your own classes; it is read when the process starts, so that the files you
-are given cannot set it (not even through ``hydra.job.env_set``). An allowed name that would
-load code of its own choosing is checked too: ``gymnasium.make`` takes a registered env id,
-never an ``EnvSpec`` node or a ``module:`` id.
+environment lifts it, for your own classes; it is read when the process starts, so that the
+files you are given cannot set it (not even through ``hydra.job.env_set``). An allowed name
+that would load code of its own choosing is checked too: ``gymnasium.make`` takes a
+registered env id, never an ``EnvSpec`` node or a ``module:`` id.
 
 Two places check: :func:`check_config` walks a run's config before anything is built (in every
 process that builds a run), and :func:`guard_hydra`, installed by ``python -m rmsprl`` before
@@ -36,6 +36,7 @@ ALLOWED = (
     "stable_baselines3.",  # the learner (learner=sac)
     "sbx.",  # learner=sbx_sac
     "gymnasium.make",  # the envs, by a registered id (a string: _check_env_id)
+    "gymnasium.envs.registration.make",  # the same function, as Hydra resolves the name
     "torch.nn.",  # activation classes (case.sac.activation_fn)
     "flax.linen.",  # their JAX counterparts
     "jax.numpy.",  # what flax.linen's activations are (flax.linen.tanh is jax.numpy.tanh)
@@ -85,7 +86,8 @@ def refusal(name: str) -> str:
     """What is allowed instead of ``name``, in one line."""
     return (
         f"{name!r} is not on the allow-list; allowed: this project's and the configured "
-        f"libraries' names ({', '.join(e.rstrip('.') for e in ALLOWED[:6])}, Hydra's plugins); "
+        f"libraries' names ({', '.join(e.rstrip('.') for e in ALLOWED[:4])}, torch.nn, "
+        "flax.linen, Hydra's plugins); "
         f"set {ALLOW_ANY_VARIABLE}=1 to lift it for code you trust"
     )
 
@@ -99,7 +101,7 @@ def _walk(node: Any, where: str) -> None:
             path = node.get("path")
             if target in _LOOKUPS and isinstance(path, str) and not is_allowed(path):
                 raise ConfigError(f"{where}.path".lstrip("."), refusal(path))
-            if target == "gymnasium.make" and not lifted():
+            if target in _ENV_MAKERS and not lifted():
                 _check_env_id(node.get("id"), f"{where}.id".lstrip("."))
         for key, value in node.items():
             _walk(value, f"{where}.{key}")
@@ -111,6 +113,7 @@ def _walk(node: Any, where: str) -> None:
 # A registered env id, as gymnasium.make reads one: [namespace/]name[-vN]. An id with
 # "module:" imports that module first, and an EnvSpec (a node) loads any entry point: both
 # would let a config run code through an allowed name.
+_ENV_MAKERS = ("gymnasium.make", "gymnasium.envs.registration.make")
 _ENV_ID = re.compile(r"[A-Za-z0-9_.\-]+(/[A-Za-z0-9_.\-]+)?")
 
 
