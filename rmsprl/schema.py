@@ -24,7 +24,6 @@ import inspect
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from enum import StrEnum
 from typing import Any
 
 from hydra import compose, initialize_config_dir
@@ -33,6 +32,15 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from rmsprl import CONF_DIR, limits, targets
+from rmsprl.choices import (  # noqa: F401  (CHOICES: the schema's choices, for its users)
+    CHOICES,
+    AlphaOffset,
+    AlphaPerformance,
+    Estimator,
+    TrustRegionKL,
+    WarmupEpisodes,
+    WeightDensity,
+)
 from rmsprl.config_errors import config_section, first_line
 from rmsprl.errors import ConfigError, full_key
 
@@ -108,63 +116,6 @@ class GaussianConfig:
 
 
 # ------------------------------------------------------------------------------------- teachers
-
-# A self-paced teacher's choices, each a type: Hydra refuses any other value as it composes
-# the config, naming the allowed ones; the teacher dispatches on the members. Where the
-# published code and the supplement's text differ, conf/protocol/<name>.yaml sets the choice.
-
-
-class Estimator(StrEnum):
-    """``teacher.estimator``: the return estimate the update maximises."""
-
-    episode = "episode"  # Ĵ, the episode returns importance-weighted (SPDL, Intermediate SPRL)
-    rm = "rm"  # Ĵ_RM, the RM-decomposed returns, with their gradient (RM-guided SPRL)
-    rm_published = "rm_published"  # Ĵ_RM held constant in the optimisation, as published
-
-
-class AlphaPerformance(StrEnum):
-    """``teacher.alpha_performance``: how α reads the mean return."""
-
-    clip = "clip"  # max(0, ·): the supplement, the published RM-guided teacher
-    abs = "abs"  # |·|: the published SPDL and Intermediate SPRL teacher
-
-
-class AlphaOffset(StrEnum):
-    """``teacher.alpha_offset``: the first update with α > 0."""
-
-    after_k_alpha = "after_k_alpha"  # update K_α + 1 (the supplement)
-    at_k_alpha = "at_k_alpha"  # update K_α (the published alpha function)
-
-
-class TrustRegionKL(StrEnum):
-    """``teacher.trust_region_kl``: which way the trust region's KL runs."""
-
-    new_old = "new_old"  # KL(ρ_new ‖ ρ_old) ≤ ε (the supplement)
-    old_new = "old_new"  # KL(ρ_old ‖ ρ_new) ≤ ε (the published old_kl_con)
-
-
-class WarmupEpisodes(StrEnum):
-    """``teacher.warmup_episodes``: the episodes of the iterations before K_OFFSET."""
-
-    drop = "drop"  # unused; the first update, at K_OFFSET + 1, sees that iteration's
-    keep = "keep"  # held; the first update, at the end of K_OFFSET, sees every one (published)
-
-
-class WeightDensity(StrEnum):
-    """``teacher.importance_weights``: the densities in the importance weights."""
-
-    truncated = "truncated"  # the Gaussians truncated to the context box, as contexts are drawn
-    gaussian = "gaussian"  # the untruncated Gaussians (the published code)
-
-
-CHOICES: dict[str, type[StrEnum]] = {
-    "estimator": Estimator,
-    "alpha_performance": AlphaPerformance,
-    "alpha_offset": AlphaOffset,
-    "trust_region_kl": TrustRegionKL,
-    "warmup_episodes": WarmupEpisodes,
-    "importance_weights": WeightDensity,
-}
 
 
 @dataclass

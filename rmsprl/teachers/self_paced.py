@@ -27,6 +27,14 @@ import numpy as np
 import torch
 from scipy.optimize import BFGS, NonlinearConstraint, minimize
 
+from rmsprl.choices import (
+    AlphaOffset,
+    AlphaPerformance,
+    Estimator,
+    TrustRegionKL,
+    WarmupEpisodes,
+    WeightDensity,
+)
 from rmsprl.distributions import (
     GaussianContextDistribution,
     kl_divergence,
@@ -37,14 +45,6 @@ from rmsprl.distributions import (
 from rmsprl.episodes import Episode, EpisodeBatch, episode_from_state, episode_state
 from rmsprl.errors import ConfigError, require
 from rmsprl.reward_machines import ContextMapping
-from rmsprl.schema import (
-    AlphaOffset,
-    AlphaPerformance,
-    Estimator,
-    TrustRegionKL,
-    WarmupEpisodes,
-    WeightDensity,
-)
 from rmsprl.teachers.base import Teacher, distribution_metrics
 
 log = logging.getLogger(__name__)
@@ -310,7 +310,7 @@ class SelfPacedTeacher(Teacher):
     Args:
         initial: ρ(c|ν_0).
         target: φ (sampling truncates it to the context bounds; the KL ignores the truncation).
-        estimator: an :class:`~rmsprl.schema.Estimator` — ``episode`` (Ĵ), ``rm`` (Ĵ_RM) or
+        estimator: an :class:`~rmsprl.choices.Estimator` — ``episode`` (Ĵ), ``rm`` (Ĵ_RM) or
             ``rm_published`` (Ĵ_RM without its gradient, as published).
         epsilon: trust region, KL(ρ_new ‖ ρ_old) ≤ ε (or KL(ρ_old ‖ ρ_new), ``trust_region_kl``).
         zeta: ζ, the KL-penalty proportion in α_k.
@@ -321,14 +321,14 @@ class SelfPacedTeacher(Teacher):
         kl_lb: D_KL-LB.
         gamma: the learner's discount, for α_k's numerator γ · mean_i R_i.
         optimizer: ``scipy.optimize.minimize`` method and options.
-        alpha_performance: an :class:`~rmsprl.schema.AlphaPerformance`, how the mean return
+        alpha_performance: an :class:`~rmsprl.choices.AlphaPerformance`, how the mean return
             enters α_k.
         alpha_discount: whether α_k's numerator is γ · mean_i R_i (the supplement) or mean_i R_i.
         alpha_max: an upper bound on α_k (the published 1e5), or None.
-        alpha_offset: an :class:`~rmsprl.schema.AlphaOffset`.
-        trust_region_kl: a :class:`~rmsprl.schema.TrustRegionKL`.
-        warmup_episodes: a :class:`~rmsprl.schema.WarmupEpisodes`.
-        importance_weights: a :class:`~rmsprl.schema.WeightDensity`.
+        alpha_offset: an :class:`~rmsprl.choices.AlphaOffset`.
+        trust_region_kl: a :class:`~rmsprl.choices.TrustRegionKL`.
+        warmup_episodes: a :class:`~rmsprl.choices.WarmupEpisodes`.
+        importance_weights: a :class:`~rmsprl.choices.WeightDensity`.
         (Each choice also as its value, a string.)
 
     The mean is kept inside the context bounds and the Cholesky diagonal at or above σ_LB by
