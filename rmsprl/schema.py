@@ -32,8 +32,7 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from rmsprl import CONF_DIR, limits, targets
-from rmsprl.choices import (  # noqa: F401  (CHOICES: the schema's choices, for its users)
-    CHOICES,
+from rmsprl.choices import (
     AlphaOffset,
     AlphaPerformance,
     Estimator,

@@ -7,7 +7,7 @@ import pytest
 from conftest import CONF, REPO
 from omegaconf import OmegaConf
 
-from rmsprl import schema
+from rmsprl import choices, schema
 
 OPTIONS = [
     (group, path.stem)
@@ -48,7 +48,7 @@ def test_field_docs_read_the_string_below_each_field_and_inherit():
     assert "\n" not in docs["updates_per_call"]
 
 
-@pytest.mark.parametrize(("field", "kind"), list(schema.CHOICES.items()))
+@pytest.mark.parametrize(("field", "kind"), list(choices.CHOICES.items()))
 def test_a_teacher_choice_is_a_type_hydra_checks_as_it_composes(compose_config, field, kind):
     """A self-paced teacher's choice off its type is refused as the config is composed, with
     the allowed values; each allowed one composes, and reaches the teacher as its member."""
@@ -66,7 +66,7 @@ def test_a_teacher_choice_is_a_type_hydra_checks_as_it_composes(compose_config, 
     assert any(f"Invalid value 'bogus', expected one of [{allowed}]" in c for c in causes), causes
 
 
-@pytest.mark.parametrize(("field", "kind"), list(schema.CHOICES.items()))
+@pytest.mark.parametrize(("field", "kind"), list(choices.CHOICES.items()))
 def test_a_teacher_built_from_python_refuses_a_choice_in_one_line(field, kind):
     from test_self_paced import make_teacher
 
@@ -87,9 +87,9 @@ def test_every_choice_the_docs_and_the_configs_name_exists():
     for path in sorted(CONF.glob("**/*.yaml")):
         node = OmegaConf.to_container(OmegaConf.load(path))
         named += list(_choices_in(node))
-    checked = [(f, v) for f, v in named if f in schema.CHOICES]
+    checked = [(f, v) for f, v in named if f in choices.CHOICES]
     assert len(checked) >= 10  # the protocols' and teachers' files are read
-    assert [(f, v) for f, v in checked if v not in set(schema.CHOICES[f])] == []
+    assert [(f, v) for f, v in checked if v not in set(choices.CHOICES[f])] == []
 
 
 def _choices_in(node):
@@ -97,7 +97,7 @@ def _choices_in(node):
     protocol's alpha_performance: {episode: abs, rm: clip}); interpolations left out."""
     if isinstance(node, dict):
         for key, value in node.items():
-            if key in schema.CHOICES:
+            if key in choices.CHOICES:
                 values = value.values() if isinstance(value, dict) else [value]
                 yield from ((key, v) for v in values if isinstance(v, str) and "${" not in v)
             else:

@@ -16,11 +16,15 @@ from rmsprl.targets import ALLOW_ANY_VARIABLE, check_config
 RUNS_A_COMMAND = "uuid._get_command_stdout"
 
 
-def refused_in_one_line(result: subprocess.CompletedProcess, field: str) -> None:
+def refused_in_one_line(
+    result: subprocess.CompletedProcess,
+    field: str,
+    why: str = f"'{RUNS_A_COMMAND}' is not on the allow-list",
+) -> None:
     assert result.returncode == 2, result.stderr[-2000:]
     lines = [line for line in (result.stdout + result.stderr).splitlines() if line.strip()]
     assert len(lines) == 1, lines
-    assert f"invalid config: {field}: '{RUNS_A_COMMAND}' is not on the allow-list" in lines[0]
+    assert f"invalid config: {field}: {why}" in lines[0]
     assert ALLOW_ANY_VARIABLE in lines[0]
 
 
@@ -87,10 +91,7 @@ def test_an_env_spec_that_loads_a_command_through_gymnasium_make_is_refused(tmp_
     result = run_app(
         f"+mapping.evil={{_target_:gymnasium.make,id:{spec}}}", *TINY, run_dir=tmp_path / "run"
     )
-    assert result.returncode == 2, result.stderr[-2000:]
-    lines = [line for line in (result.stdout + result.stderr).splitlines() if line.strip()]
-    assert len(lines) == 1, lines
-    assert "invalid config: mapping.evil.id" in lines[0]
+    refused_in_one_line(result, "mapping.evil.id", "must be a registered env id")
     assert not witness.exists()
 
 

@@ -605,43 +605,36 @@ def _paper_label(teacher: str) -> str:
     return _label("rm_sprl" if row == "rm_sprl_published" else row)
 
 
+# Per (method, source) row of Tables 4 and 5: (seed, value) in seed order.
+PerSeedRows = dict[tuple[str, str], list[tuple[int, tuple[float, ...]]]]
+
+
 def _per_seed(
     exp: Experiment,
     runs: Sequence[Run],
     table: SupplementTable,
     value: Callable[[Run], tuple[float, ...]],
-) -> dict[tuple[str, str], list[tuple[float, ...]]]:
-    """Per (method, source) row, the seeds' values in seed order: the supplement's row before
-    the first of this reproduction's teachers set beside it, then each teacher's finished runs."""
-    rows: dict[tuple[str, str], list[tuple[float, ...]]] = {}
+) -> PerSeedRows:
+    """Per (method, source) row, each seed's value: the supplement's row before the first of
+    this reproduction's teachers set beside it, then each teacher's finished runs."""
+    rows: PerSeedRows = {}
     for teacher in exp.teachers:
         paper = SUPPLEMENT_ROW.get(teacher)
         if paper in table.rows and (_paper_label(teacher), SUPPLEMENT) not in rows:
-            rows[(_paper_label(teacher), SUPPLEMENT)] = list(table.rows[paper])
-        done = _finished(runs, teacher)
-        rows[(_label(teacher), "rmsprl")] = [value(r) for r in done]
-        rows[(_label(teacher), "seeds")] = [(float(r.seed),) for r in done]
+            rows[(_paper_label(teacher), SUPPLEMENT)] = list(enumerate(table.rows[paper], 1))
+        rows[(_label(teacher), "rmsprl")] = [(r.seed, value(r)) for r in _finished(runs, teacher)]
     return rows
 
 
-def _per_seed_table(
-    rows: dict[tuple[str, str], list[tuple[float, ...]]], cell: Callable[[tuple], str], path: Path
-) -> str:
+def _per_seed_table(rows: PerSeedRows, cell: Callable[[tuple], str], path: Path) -> str:
     """The rows as a table: Algorithm, Source, a column ``Seed <n>`` per seed."""
-    records = []
-    for (method, source), values in rows.items():
-        if source == "seeds":
-            continue
-        seeds = (
-            [int(s[0]) for s in rows[(method, "seeds")]]
-            if source == "rmsprl"
-            else list(range(1, len(values) + 1))
-        )
-        records.append(
+    table = pd.DataFrame(
+        [
             {"Algorithm": method, "Source": source}
-            | {f"Seed {seed}": cell(v) for seed, v in zip(seeds, values, strict=True)}
-        )
-    table = pd.DataFrame(records)
+            | {f"Seed {seed}": cell(v) for seed, v in values}
+            for (method, source), values in rows.items()
+        ]
+    )
     seed_columns = sorted(
         (c for c in table.columns if c.startswith("Seed ")), key=lambda c: int(c[5:])
     )
@@ -649,7 +642,7 @@ def _per_seed_table(
 
 
 def _counts(
-    rows: dict[tuple[str, str], list[tuple[float, ...]]],
+    rows: PerSeedRows,
     ok: Callable[[tuple], bool],
     what: str,
     path: Path,
@@ -657,9 +650,7 @@ def _counts(
     """How many seeds of each row are ``ok``, with the exact binomial 95 % interval of the
     share; the table as Markdown, and the counts."""
     counts = {
-        key: (sum(ok(v) for v in values), len(values))
-        for key, values in rows.items()
-        if key[1] != "seeds" and values
+        key: (sum(ok(v) for _, v in values), len(values)) for key, values in rows.items() if values
     }
     records = []
     for (method, source), (k, n) in counts.items():
@@ -750,9 +741,9 @@ def final_table(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Pat
     counts_table, counts = _counts(
         rows, lambda v: v[1] >= SUCCEEDED, what, out / f"{name}_counts.csv"
     )
-    episodes = _eval_episodes(runs[case])
+    episodes, gamma = (_case_values(runs[case], key) for key in ("eval_episodes", "gamma"))
     note = (
-        f"\nEach cell: the expected discounted return (γ = {_gamma(runs[case])}) and the success "
+        f"\nEach cell: the expected discounted return (γ = {gamma}) and the success "
         f"rate of the policy at iteration {TABLE_ITERATION} (the last the published code saves, "
         "which its tables read), stochastic actions, one episode on each of "
         f"{episodes} contexts from the target distribution — as the published code evaluates "
@@ -798,22 +789,11 @@ def final_means(exp: Experiment, name: str, runs: dict[str, list[Run]], out: Pat
     return table + note + counts_table + claim + _count_verdicts(exp, counts, what)
 
 
-def _gamma(runs: Sequence[Run]) -> str:
-    """The discount the runs' configs name (``case.gamma``), or ``?`` where none does."""
-    values = {(saved_config(r.path) or {}).get("case", {}).get("gamma") for r in runs if r.finished}
+def _case_values(runs: Sequence[Run], key: str) -> str:
+    """The values of ``case.<key>`` the finished runs' configs name, or ``?`` where none does."""
+    values = {(saved_config(r.path) or {}).get("case", {}).get(key) for r in runs if r.finished}
     values.discard(None)
     return ", ".join(f"{v:g}" for v in sorted(values)) or "?"
-
-
-def _eval_episodes(runs: Sequence[Run]) -> str:
-    """The evaluation episodes the runs' configs name (``case.eval_episodes``)."""
-    values = {
-        (saved_config(r.path) or {}).get("case", {}).get("eval_episodes")
-        for r in runs
-        if r.finished
-    }
-    values.discard(None)
-    return ", ".join(str(v) for v in sorted(values)) or "?"
 
 
 EXPERIMENTS = {

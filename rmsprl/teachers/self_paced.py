@@ -20,7 +20,6 @@ from __future__ import annotations
 import logging
 import warnings
 from collections.abc import Callable, Sequence
-from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -28,6 +27,7 @@ import torch
 from scipy.optimize import BFGS, NonlinearConstraint, minimize
 
 from rmsprl.choices import (
+    CHOICES,
     AlphaOffset,
     AlphaPerformance,
     Estimator,
@@ -187,9 +187,11 @@ TRUST_REGION: dict[TrustRegionKL, Callable[[Tensor, Tensor, Tensor, Tensor], Ten
 }
 
 
-def _choice(field: str, kind: type[StrEnum], value: Any) -> Any:
-    """``value`` as a member of ``kind``; a one-line :class:`ConfigError` naming the allowed
-    values otherwise (Hydra refuses one as it composes; this is for callers from Python)."""
+def _choice(field: str, value: Any) -> Any:
+    """``value`` as a member of the type of choice ``field`` (:data:`rmsprl.choices.CHOICES`);
+    a one-line :class:`ConfigError` naming the allowed values otherwise (Hydra refuses one as it
+    composes; this is for callers from Python)."""
+    kind = CHOICES[field]
     try:
         return kind(value)
     except ValueError:
@@ -362,12 +364,12 @@ class SelfPacedTeacher(Teacher):
         super().__init__(**runtime)
         self._check_in_bounds("initial", initial)
         self._check_in_bounds("target", target)
-        estimator = _choice("estimator", Estimator, estimator)
-        alpha_performance = _choice("alpha_performance", AlphaPerformance, alpha_performance)
-        alpha_offset = _choice("alpha_offset", AlphaOffset, alpha_offset)
-        trust_region_kl = _choice("trust_region_kl", TrustRegionKL, trust_region_kl)
-        warmup_episodes = _choice("warmup_episodes", WarmupEpisodes, warmup_episodes)
-        importance_weights = _choice("importance_weights", WeightDensity, importance_weights)
+        estimator = _choice("estimator", estimator)
+        alpha_performance = _choice("alpha_performance", alpha_performance)
+        alpha_offset = _choice("alpha_offset", alpha_offset)
+        trust_region_kl = _choice("trust_region_kl", trust_region_kl)
+        warmup_episodes = _choice("warmup_episodes", warmup_episodes)
+        importance_weights = _choice("importance_weights", importance_weights)
         require(epsilon > 0, "epsilon", f"must be > 0, got {epsilon}")
         require(zeta >= 0, "zeta", f"must be >= 0, got {zeta}")
         require(_is_count(k_alpha), "k_alpha", f"must be an integer >= 0, got {k_alpha}")
