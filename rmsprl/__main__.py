@@ -15,6 +15,7 @@ import functools
 import logging
 import os
 import sys
+import warnings
 from pathlib import Path
 
 import hydra
@@ -27,8 +28,9 @@ from omegaconf.errors import OmegaConfBaseException
 
 from rmsprl import hydra_run, targets
 from rmsprl.config_errors import first_line
-from rmsprl.errors import full_key
+from rmsprl.errors import ConfigError, cause_of, full_key
 from rmsprl.jobs import RunFailed, check, exclusive, record_failure, record_refusal, run
+from rmsprl.run_files import RunPathError
 
 log = logging.getLogger("rmsprl")
 
@@ -89,6 +91,16 @@ def _composition_error(err: ConfigCompositionException) -> str | None:
     return line
 
 
+def _setting_error(err: Exception) -> str | None:
+    """One line for a multirun job's directory out of its root and for a launcher's or
+    sweeper's setting it refuses (:class:`~rmsprl.errors.ConfigError`), which Hydra reports
+    over several lines; None for other errors."""
+    if cause_of(err, RunFailed) is not None:
+        return None  # a job's own failure, which it has reported: Hydra's report of the sweep
+    cause = cause_of(err, RunPathError) or cause_of(err, ConfigError)
+    return None if cause is None else str(cause)
+
+
 def cli() -> None:
     """``python -m rmsprl``: the Hydra app, with the allow-list on every ``_target_`` Hydra
     resolves, and an unknown config group option or an override Hydra cannot merge (a value
@@ -99,6 +111,10 @@ def cli() -> None:
     handed back to Hydra's own report.
     """
     targets.guard_hydra()
+    # conf/hydra/sweeper/tpe.yaml's sampler uses TPESampler's constant_liar (trials run at once
+    # draw apart), which Optuna 2 calls experimental each time it is built.
+    warnings.filterwarnings("ignore", message="``constant_liar`` option is an experimental")
+    logging.getLogger("alembic").setLevel(logging.WARNING)  # Optuna's storage: plugin set-up
     user_setting = os.environ.get("HYDRA_FULL_ERROR")
     os.environ["HYDRA_FULL_ERROR"] = "1"
     try:
@@ -109,7 +125,7 @@ def cli() -> None:
             if isinstance(err, MissingConfigException)
             else _composition_error(err)
             if isinstance(err, ConfigCompositionException)
-            else None
+            else _setting_error(err)
         )
         if line is not None:
             print(f"rmsprl: invalid config: {line}", file=sys.stderr)

@@ -14,17 +14,29 @@ import contextlib
 import hashlib
 import os
 import shutil
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 # The prefix of every temporary file or directory of a run directory.
 INCOMPLETE_PREFIX = ".incomplete-"
+# The prefix of a directory's old content while its new content takes its place.
+REPLACED_PREFIX = ".replaced-"
 _CHUNK = 1 << 20
 
 
 def temporary_path(path: Path) -> Path:
     """Where the new content of ``path`` is written before it replaces ``path``."""
     return path.with_name(f"{INCOMPLETE_PREFIX}{path.name}")
+
+
+def replaced_path(path: Path) -> Path:
+    """Where the old content of the directory ``path`` waits while the new one takes its place."""
+    return path.with_name(f"{REPLACED_PREFIX}{path.name}")
+
+
+def is_leftover(path: Path) -> bool:
+    """Whether ``path`` lies in a write's temporary or replaced content (never a result)."""
+    return any(part.startswith((INCOMPLETE_PREFIX, REPLACED_PREFIX)) for part in Path(path).parts)
 
 
 def fsync_path(path: Path) -> None:
@@ -70,19 +82,56 @@ def replacing(path: Path) -> Iterator[Path]:
     On a normal exit the temporary file (or directory, whose files the caller has fsynced) is
     fsynced and renamed over ``path``, and the parent directory fsynced. On an exception it is
     removed and ``path`` is left as it was.
+
+    A directory is renamed onto an empty one; a non-empty one is first renamed aside
+    (:func:`replaced_path`) and removed once the new one is in place, so a kill in between
+    leaves the old content whole, which :func:`recover` puts back.
     """
+    recover(path)
     tmp = temporary_path(path)
     _remove(tmp)
     try:
         yield tmp
         fsync_path(tmp)
-        if tmp.is_dir() and path.is_dir():
-            shutil.rmtree(path)  # os.replace renames a directory only onto an empty one
+        aside = tmp.is_dir() and path.is_dir() and any(path.iterdir())
+        if aside:  # os.replace renames a directory only onto an empty one
+            os.replace(path, replaced_path(path))
         os.replace(tmp, path)
     except BaseException:
         _remove(tmp)
+        recover(path)
         raise
     fsync_path(path.parent)
+    if aside:
+        _remove(replaced_path(path))
+
+
+def recover(path: Path) -> Path | None:
+    """Finish a directory replacement of ``path`` that a kill interrupted: the old content
+    goes back when the new one never took its place, and is removed when it did. Returns the
+    old content's path when it went back."""
+    old = replaced_path(path)
+    if not old.is_dir() or old.is_symlink():
+        return None
+    if path.exists():
+        _remove(old)
+        return None
+    os.replace(old, path)
+    fsync_path(path.parent)
+    return old
+
+
+def recover_all(root: Path) -> list[Path]:
+    """:func:`recover` every interrupted directory replacement below ``root``; returns the
+    directories whose old content went back."""
+    if not Path(root).is_dir():
+        return []
+    back = []
+    for old in sorted(p for p in Path(root).rglob(f"{REPLACED_PREFIX}*") if p.is_dir()):
+        target = old.with_name(old.name[len(REPLACED_PREFIX) :])
+        if recover(target) is not None:
+            back.append(target)
+    return back
 
 
 def write_bytes(path: Path, data: bytes) -> None:
@@ -119,11 +168,17 @@ def mismatch(path: Path, record: dict[str, int | str]) -> str | None:
     return None
 
 
-def remove_leftovers(directory: Path) -> list[Path]:
-    """Remove the ``.incomplete-*`` files and directories a killed write left in ``directory``."""
+def remove_leftovers(directory: Path, names: Iterable[str] | None = None) -> list[Path]:
+    """Remove the ``.incomplete-*`` files and directories a killed write left in ``directory``:
+    only those of ``names`` when given (a directory that may hold files someone else wrote)."""
     if not directory.is_dir():
         return []
-    found = sorted(p for p in directory.iterdir() if p.name.startswith(INCOMPLETE_PREFIX))
+    wanted = None if names is None else {temporary_path(Path(n)).name for n in names}
+    found = sorted(
+        p
+        for p in directory.iterdir()
+        if p.name.startswith(INCOMPLETE_PREFIX) and (wanted is None or p.name in wanted)
+    )
     for path in found:
         _remove(path)
     return found

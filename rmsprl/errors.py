@@ -43,3 +43,15 @@ _FULL_KEY = re.compile(r"full_key: (\S+)")
 
 class RunError(RuntimeError):
     """A run cannot go on (a full or read-only disk, …); the message says what survives."""
+
+
+def cause_of(err: BaseException, kind: type[BaseException]) -> BaseException | None:
+    """The first exception of type ``kind`` in ``err``'s chain of causes (``raise … from``)
+    and contexts (an error raised while another was handled), ``err`` included."""
+    seen: set[int] = set()
+    while err is not None and id(err) not in seen:
+        if isinstance(err, kind):
+            return err
+        seen.add(id(err))
+        err = err.__cause__ or err.__context__
+    return None

@@ -9,6 +9,10 @@ from typing import Any
 from hydra.core.hydra_config import HydraConfig
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import InterpolationResolutionError
+
+from rmsprl.errors import cause_of
+from rmsprl.run_files import RunPathError
 
 
 def _writable_or_exit(field: str, directory: Path) -> None:
@@ -29,9 +33,16 @@ def _writable_or_exit(field: str, directory: Path) -> None:
 def _directory(config: DictConfig, key: str) -> Path:
     """``hydra.run.dir`` or ``hydra.sweep.dir`` resolved: the app's default directory reads
     ``${hydra:runtime.choices...}``, which needs the HydraConfig that Hydra itself sets only
-    later, once the run starts; it is set here from the same config."""
+    later, once the run starts; it is set here from the same config. An override that would
+    move it out of its root stops the app in one line (:class:`~rmsprl.run_files.RunPathError`)."""
     HydraConfig.instance().set_config(config)
-    return Path(OmegaConf.select(config, key))
+    try:
+        return Path(OmegaConf.select(config, key))
+    except InterpolationResolutionError as err:
+        if (cause := cause_of(err, RunPathError)) is not None:
+            print(f"rmsprl: invalid config: {cause}", file=sys.stderr)
+            sys.exit(2)
+        raise
 
 
 class OutputDirectoryCheck(Callback):

@@ -24,6 +24,10 @@ import contextlib
 import fcntl
 import json
 import logging
+import os
+import signal
+import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -37,7 +41,13 @@ from rmsprl.config_errors import field_as_written
 from rmsprl.errors import ConfigError, RunError
 from rmsprl.provenance import git_commit
 from rmsprl.run_directory import FINISHED, StartPlan
-from rmsprl.run_files import FAILURE_FILE, LOCK_FILE, PROVENANCE_FILE
+from rmsprl.run_files import (
+    BEFORE_A_RUN,
+    FAILURE_FILE,
+    LOCK_FILE,
+    PROVENANCE_FILE,
+    foreign_entries,
+)
 
 if TYPE_CHECKING:
     from rmsprl.runner import CurriculumRunner
@@ -97,9 +107,9 @@ def check(cfg: DictConfig, output_dir: Path) -> tuple[CurriculumRunner | OneSeed
 
 
 def record_refusal(cfg: DictConfig, output_dir: Path, err: RunFailed) -> None:
-    """A directory that holds a run stays exactly as it was. One that holds none (a sweep's
-    new job) records the refusal, for the reports."""
-    if not run_directory.holds_a_run(output_dir):
+    """A directory that holds a run, or files rmsprl did not write, stays exactly as it was.
+    One that holds neither (a sweep's new job) records the refusal, for the reports."""
+    if not run_directory.holds_a_run(output_dir) and not foreign_entries(output_dir, BEFORE_A_RUN):
         with contextlib.suppress(OSError):
             hydra_run.write_metadata(output_dir, cfg)
         record_failure(output_dir, err.code, str(err))
@@ -183,3 +193,37 @@ def exclusive(output_dir: Path) -> Iterator[None]:
             yield
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+_WATCHED: set[int] = set()  # the parents this process's watch threads watch
+
+
+def end_with(parent_pid: int, poll_s: float = 1.0) -> None:
+    """In a worker process (a parallel launcher's): end this process (SIGTERM) once the
+    process that launched it is gone, so that a killed sweep leaves no worker training on as
+    an orphan. Its runs stop as a kill stops them: at their last checkpoint, resumable. One
+    watch per process (a reused worker is asked again for each task)."""
+    if parent_pid in _WATCHED:
+        return
+    _WATCHED.add(parent_pid)
+    started_under = os.getppid()
+
+    def watch() -> None:
+        while True:
+            time.sleep(poll_s)
+            if os.getppid() != started_under or not _alive(parent_pid):
+                log.error("the sweep's process %d is gone; this worker stops", parent_pid)
+                os.kill(os.getpid(), signal.SIGTERM)
+                return
+
+    threading.Thread(target=watch, name="rmsprl-end-with-parent", daemon=True).start()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

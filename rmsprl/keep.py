@@ -23,7 +23,10 @@ is being run (its lock held) is listed and left alone. Nothing is overwritten: a
 restored one, whose place already holds a run is refused — except, with ``--update``, a kept
 copy of the same run that has gone on since (its rows are the first rows of the run's) — and
 every copy is checked (the marker's sha256s, the checkpoint's manifest) before it takes its
-place.
+place. Only rmsprl's files travel (:func:`rmsprl.run_files.foreign_entries`); a place that holds
+anything else, two roots inside one another and symbolic links are refused, and a copy takes
+its place by rename (:func:`rmsprl.atomic.replacing`), so a kill leaves the old copy or the
+new one and a leftover is never taken for a run.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ import argparse
 import fcntl
 import fnmatch
 import logging
+import os
 import shutil
 import sys
 import tarfile
@@ -48,8 +52,10 @@ from rmsprl.run_files import (
     INCOMPLETE,
     LOCK_FILE,
     METRICS_FILE,
+    RUN_DIRECTORY_NAMES,
     TIMING_COLUMNS,
     checkpoint_directories,
+    foreign_entries,
     read_metrics,
     read_rows,
     run_status,
@@ -76,13 +82,43 @@ class Outcome:
 
 def run_directories(root: Path, only: str = "*") -> list[Path]:
     """Every directory below ``root`` that holds a run (its ``metrics.csv``) and whose path
-    relative to ``root`` matches the glob ``only`` (``*`` matches ``/`` too), sorted."""
+    relative to ``root`` matches the glob ``only`` (``*`` matches ``/`` too), sorted. The
+    leftovers of an interrupted copy (:func:`rmsprl.atomic.is_leftover`) are never runs."""
     return sorted(
         p.parent
         for p in Path(root).rglob(METRICS_FILE)
-        if CHECKPOINTS_DIR not in p.relative_to(root).parts
-        and fnmatch.fnmatchcase(str(p.parent.relative_to(root)), only)
+        if CHECKPOINTS_DIR not in (rel := p.relative_to(root)).parts
+        and not atomic.is_leftover(rel)
+        and fnmatch.fnmatchcase(str(rel.parent), only)
     )
+
+
+def symbolic_links(root: Path) -> list[Path]:
+    """Every symbolic link below ``root`` (not followed), sorted: a kept run holds only its own
+    files, so a link is never copied, nor its target's content."""
+    found = []
+    for directory, dirs, files in os.walk(root):
+        found += [Path(directory, n) for n in dirs + files if Path(directory, n).is_symlink()]
+    return sorted(found)
+
+
+def check_roots(source: Path, dest: Path) -> None:
+    """Refuse two roots inside one another: a kept root inside the run root would be kept
+    into itself at each keep."""
+    a, b = Path(source).resolve(), Path(dest).resolve()
+    if a == b or a in b.parents or b in a.parents:
+        raise KeepError(f"{dest} and {source} are inside one another; choose a place outside")
+
+
+def _check_place(place: Path, holds_run: str) -> None:
+    """Refuse a place that holds what rmsprl did not write (nothing there is deleted); an
+    absent or empty place is fine, and a run's place only where ``holds_run`` is empty."""
+    found = foreign_entries(place, (*RUN_DIRECTORY_NAMES, CHECKPOINT_ARCHIVE))
+    if found:
+        shown = ", ".join(found[:3]) + (f" and {len(found) - 3} more" if len(found) > 3 else "")
+        raise KeepError(f"{place} holds {shown}, which rmsprl did not write; nothing replaced")
+    if holds_run and _holds_a_run(place):
+        raise KeepError(f"{place} already holds a run{holds_run}")
 
 
 def _being_run(run_dir: Path) -> bool:
@@ -124,13 +160,24 @@ def keep_run(run_dir: Path, kept_dir: Path, checkpoint: bool = False, update: bo
     final = checkpoint_directories(run_dir)
     if checkpoint and not final:
         raise KeepError(f"it is {_status(run_dir)[1]} and has no checkpoint to keep")
+    if links := symbolic_links(run_dir):
+        raise KeepError(f"it holds a symbolic link, {links[0].relative_to(run_dir)}; not kept")
+    atomic.recover(kept_dir)
+    _check_place(kept_dir, "" if update else " (--update replaces an older copy)")
     if _holds_a_run(kept_dir):
-        if not update:
-            raise KeepError(f"{kept_dir} already holds a run (--update replaces an older copy)")
         _check_continues(kept_dir, run_dir)
     kept_dir.parent.mkdir(parents=True, exist_ok=True)
+    foreign = foreign_entries(run_dir)
+    if foreign:
+        log.warning("%s: left behind %s (not rmsprl's files)", run_dir, ", ".join(foreign))
     with atomic.replacing(kept_dir) as tmp:
-        shutil.copytree(run_dir, tmp, ignore=shutil.ignore_patterns(*LEFT_BEHIND))
+        shutil.copytree(
+            run_dir,
+            tmp,
+            ignore=lambda d, names: [
+                n for n in names if n in LEFT_BEHIND or (d == str(run_dir) and n in foreign)
+            ],
+        )
         if checkpoint:
             with tarfile.open(tmp / CHECKPOINT_ARCHIVE, "w:xz") as archive:
                 archive.add(final[-1], arcname=f"{CHECKPOINTS_DIR}/{final[-1].name}")
@@ -161,8 +208,11 @@ def restore_run(kept_dir: Path, run_dir: Path) -> None:
     archive = kept_dir / CHECKPOINT_ARCHIVE
     allowed = (FINISHED, INCOMPLETE) if archive.exists() else (FINISHED,)
     status = _check_status(kept_dir, "the kept run", allowed)
-    if _holds_a_run(run_dir):
-        raise KeepError(f"{run_dir} already holds a run")
+    if links := symbolic_links(kept_dir):
+        raise KeepError(f"it holds a symbolic link, {links[0].relative_to(kept_dir)}; not restored")
+    _check_place(run_dir, " (a restore never replaces a run)")
+    if run_dir.exists() and any(run_dir.iterdir()):
+        raise KeepError(f"{run_dir} is not empty; a run is restored into an empty place")
     run_dir.parent.mkdir(parents=True, exist_ok=True)
     with atomic.replacing(run_dir) as tmp:
         shutil.copytree(kept_dir, tmp, ignore=shutil.ignore_patterns(CHECKPOINT_ARCHIVE))
@@ -187,8 +237,11 @@ def keep_all(
     root: Path, kept_root: Path, checkpoint: bool = False, only: str = "*", update: bool = False
 ) -> list[Outcome]:
     """:func:`keep_run` for every run below ``root`` (matching ``only``); a run that cannot be
-    kept is reported."""
-    outcomes = []
+    kept, and a symbolic link, is reported."""
+    check_roots(root, kept_root)
+    for back in atomic.recover_all(kept_root):
+        log.warning("%s: put the kept copy back that an interrupted --update had moved", back)
+    outcomes = _links(root, only)
     for run_dir in run_directories(root, only):
         rel = run_dir.relative_to(root)
         try:
@@ -201,7 +254,10 @@ def keep_all(
 
 def restore_all(kept_root: Path, root: Path, only: str = "*") -> list[Outcome]:
     """:func:`restore_run` for every kept run below ``kept_root`` (matching ``only``)."""
-    outcomes = []
+    check_roots(kept_root, root)
+    for back in atomic.recover_all(kept_root):
+        log.warning("%s: put the kept copy back that an interrupted --update had moved", back)
+    outcomes = _links(kept_root, only)
     for kept_dir in run_directories(kept_root, only):
         rel = kept_dir.relative_to(kept_root)
         try:
@@ -210,6 +266,19 @@ def restore_all(kept_root: Path, root: Path, only: str = "*") -> list[Outcome]:
         except KeepError as err:
             outcomes.append(Outcome(rel, False, str(err)))
     return outcomes
+
+
+def _links(root: Path, only: str) -> list[Outcome]:
+    """The symbolic links below ``root`` outside any run, each reported as left (the runs
+    that hold one refuse themselves)."""
+    runs = run_directories(root, only)
+    return [
+        Outcome(link.relative_to(root), False, f"a symbolic link to {os.readlink(link)}, not kept")
+        for link in symbolic_links(root)
+        if not any(r == link or r in link.parents for r in runs)
+        and not atomic.is_leftover(link.relative_to(root))
+        and fnmatch.fnmatchcase(str(link.relative_to(root)), only)
+    ]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -242,10 +311,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.restore and (args.checkpoint or args.update):
         flag = "--checkpoint" if args.checkpoint else "--update"
         parser.error(f"{flag}: only when keeping (a restore never replaces a run)")
-    if args.restore:
-        outcomes = restore_all(args.source, args.dest, args.only)
-    else:
-        outcomes = keep_all(args.source, args.dest, args.checkpoint, args.only, args.update)
+    try:
+        if args.restore:
+            outcomes = restore_all(args.source, args.dest, args.only)
+        else:
+            outcomes = keep_all(args.source, args.dest, args.checkpoint, args.only, args.update)
+    except KeepError as err:
+        parser.error(str(err))
     if not outcomes:
         parser.error(f"{args.source}: no run below it matches --only {args.only}")
     verb = "restored" if args.restore else "kept"

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -29,6 +30,8 @@ from rmsprl import run_files
 from rmsprl.errors import ConfigError
 
 log = logging.getLogger("rmsprl.play")
+# The most episodes one call plays on a given context (the contexts are held in memory).
+MAX_EPISODES = 10_000
 
 # MuJoCo renders off screen through EGL unless told otherwise (no display on a server).
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -147,7 +150,8 @@ def contexts_to_play(
     low, high = context_space.low.astype(np.float64), context_space.high.astype(np.float64)
     if given is not None:
         context = np.asarray(given, dtype=np.float64)
-        if context.shape != low.shape or np.any(context < low) or np.any(context > high):
+        outside = np.any(context < low) or np.any(context > high)
+        if context.shape != low.shape or not np.all(np.isfinite(context)) or outside:
             raise PlayError(
                 f"--context: got {list(given)}; allowed: {low.size} numbers within "
                 f"[{', '.join(map(str, low))}] .. [{', '.join(map(str, high))}]"
@@ -157,6 +161,12 @@ def contexts_to_play(
 
     from rmsprl.evaluation import evaluation_contexts
 
+    if episodes > int(cfg.evaluation.episodes):
+        raise PlayError(
+            f"--episodes: got {episodes}; allowed: 1 to {int(cfg.evaluation.episodes)}, the "
+            "run's evaluation contexts (or any number up to "
+            f"{MAX_EPISODES} with --context)"
+        )
     target = instantiate(cfg.case.target)
     drawn = evaluation_contexts(
         target, context_space, int(cfg.evaluation.episodes), int(cfg.evaluation.seed)
@@ -210,6 +220,13 @@ class VideoWriter:
         suffix = path.suffix.lower()
         if suffix not in (".gif", ".mp4"):
             raise PlayError(f"--video: got {str(path)!r}; allowed: a .gif or .mp4 path")
+        existing = path.absolute()
+        while not existing.exists():
+            existing = existing.parent
+        if path.is_dir() or (existing != path.absolute() and not existing.is_dir()):
+            raise PlayError(f"--video: got {str(path)!r}; allowed: a file path in a directory")
+        if not os.access(existing if existing != path.absolute() else path, os.W_OK):
+            raise PlayError(f"--video: {str(existing)!r} is not writable by this user")
         if suffix == ".mp4":
             try:
                 import imageio.v3  # noqa: F401
@@ -233,6 +250,14 @@ class VideoWriter:
         self.frames.append(np.asarray(image))
 
     def write(self) -> None:
+        try:
+            self._write()
+        except OSError as err:
+            raise PlayError(
+                f"--video: cannot write {str(self.path)!r} ({err.strerror or err})"
+            ) from None
+
+    def _write(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if self.path.suffix.lower() == ".gif":
             from PIL import Image
@@ -269,8 +294,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     try:
-        if args.episodes < 1:
-            raise PlayError(f"--episodes: got {args.episodes}; allowed: an integer >= 1")
+        if args.episodes < 1 or (args.context is not None and args.episodes > MAX_EPISODES):
+            raise PlayError(
+                f"--episodes: got {args.episodes}; allowed: 1 to {MAX_EPISODES} with "
+                "--context, else up to the run's evaluation episodes"
+            )
+        if args.fps is not None and not (math.isfinite(args.fps) and args.fps > 0):
+            raise PlayError(f"--fps: got {args.fps}; allowed: a number > 0")
         if args.frame_every < 1:
             raise PlayError(f"--frame-every: got {args.frame_every}; allowed: an integer >= 1")
         if args.video is not None:

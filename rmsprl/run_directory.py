@@ -174,7 +174,25 @@ def plan_start(run_dir: Path, config: dict[str, Any], iterations: int) -> StartP
             f"holds policy.zip but no {run_files.MARKER_FILE} and no checkpoint, and its "
             f"{problem}; restore that file, or delete the directory to start over",
         )
+    _check_a_place_to_start(run_dir)
     return StartPlan(FRESH)
+
+
+def _check_a_place_to_start(run_dir: Path) -> None:
+    """Refuse a fresh start in a directory that holds what no start of rmsprl wrote there: a
+    directory without ``run_config.yaml`` (which a start writes first) may hold only what a
+    start writes before it (:data:`~rmsprl.run_files.BEFORE_A_RUN`, the job's log)."""
+    if (run_dir / run_files.RUN_CONFIG_FILE).exists():
+        return
+    found = run_files.foreign_entries(run_dir, run_files.BEFORE_A_RUN)
+    if found:
+        shown = ", ".join(found[:3]) + (f" and {len(found) - 3} more" if len(found) > 3 else "")
+        raise ConfigError(
+            "hydra.run.dir",
+            f"{run_dir} holds {shown}, which no start of rmsprl wrote, and no "
+            f"{run_files.RUN_CONFIG_FILE}; nothing there is touched: allowed: an empty or absent "
+            "directory, or one of rmsprl's runs",
+        )
 
 
 def _grow(run_dir: Path, config: dict[str, Any], finished: int, iterations: int) -> StartPlan:
@@ -198,7 +216,7 @@ def _grow(run_dir: Path, config: dict[str, Any], finished: int, iterations: int)
 def prepare(run_dir: Path, plan: StartPlan, config: dict[str, Any], iterations: int) -> None:
     """Make ``run_dir`` ready for ``plan`` (an accepted start): tidy, record, or adopt."""
     for leftover in [
-        *atomic.remove_leftovers(run_dir),
+        *atomic.remove_leftovers(run_dir, run_files.RUN_DIRECTORY_NAMES),
         *atomic.remove_leftovers(checkpoint_root(run_dir)),
     ]:
         log.info("removed %s, left by a write that was interrupted", leftover)

@@ -45,9 +45,16 @@ PRUNED_FILE = "pruned.json"  # a tuning study stopped this run early (rmsprl.tun
 CHECKPOINTS_DIR = "checkpoints"  # rmsprl.checkpoint: iteration_<k>/ each
 CHECKPOINT_PREFIX = "iteration_"
 HYDRA_DIR = ".hydra"  # config.yaml, hydra.yaml, overrides.yaml (rmsprl.hydra_run)
+TENSORBOARD_DIR = "tensorboard"  # SB3's logger's events
+LOG_SUFFIX = ".log"  # <job name>.log (rmsprl.hydra_run)
 FINAL_FILES = (METRICS_FILE, POLICY_FILE, TEACHER_FILE)
 # What a run writes; a directory holding none of these holds no run.
 RUN_FILES = (RUN_CONFIG_FILE, MARKER_FILE, *FINAL_FILES, CHECKPOINTS_DIR)
+# What a start writes before it records the run's config (a directory that holds only these,
+# or nothing, is a place where a run may start).
+BEFORE_A_RUN = (HYDRA_DIR, LOCK_FILE, PROVENANCE_FILE, FAILURE_FILE)
+# Every name rmsprl writes in a run directory: nothing else there is touched (or taken).
+RUN_DIRECTORY_NAMES = (*RUN_FILES, *BEFORE_A_RUN, PRUNED_FILE, TENSORBOARD_DIR)
 FORMAT_VERSION = 1
 # What every model SB3 saves holds (``BaseAlgorithm.save``); sbx's SAC keeps its parameters in
 # ``data`` and writes no ``policy.pth``.
@@ -79,8 +86,24 @@ def run_path(case: str, teacher: str, budget: str, seed: int, suffix: str = "") 
     """A run's directory below the outputs root: ``<case>/<teacher>/<budget>/seed<seed>``, then
     ``suffix`` (the overrides, :func:`override_suffix`) when there is one. ``conf/config.yaml``
     makes ``hydra.run.dir`` and ``hydra.sweep.subdir`` with it (resolver ``rmsprl_run_path``)."""
+    for field, value in (("seed", f"seed{seed}"), *_override_items(suffix)):
+        if ".." in Path(value).parts:
+            raise RunPathError(
+                f"{field}: {value.removeprefix('seed') if field == 'seed' else value!r} would "
+                "put the run's directory outside its root; allowed: a value without a '..' part"
+            )
     path = f"{case}/{teacher}/{budget}/seed{seed}"
     return f"{path}/{suffix}" if suffix else path
+
+
+class RunPathError(ValueError):
+    """An override whose value would move a run's directory out of its root (``seed=../x``)."""
+
+
+def _override_items(suffix: str) -> list[tuple[str, str]]:
+    """``"a=1,+b=../x"`` → ``[("a", "1"), ("+b", "../x")]`` (the override_dirname's items)."""
+    items = [item.partition("=") for item in suffix.split(",")] if suffix else []
+    return [(key, value) for key, _, value in items]
 
 
 def run_directory(
@@ -268,6 +291,22 @@ def run_status(run_dir: Path, metrics: pd.DataFrame | None) -> tuple[str, str]:
         problem = legacy_problem(run_dir, iterations)
         return (FINISHED, "") if problem is None else (FAILED, f"damaged: {problem}")
     return INCOMPLETE, f"{rows} of {iterations} iterations"
+
+
+def _written_by_rmsprl(name: str, names: Iterable[str]) -> bool:
+    if name.startswith(atomic.INCOMPLETE_PREFIX):
+        name = name[len(atomic.INCOMPLETE_PREFIX) :]
+    return name in names or (name.endswith(LOG_SUFFIX) and not name.startswith("."))
+
+
+def foreign_entries(directory: Path, names: Iterable[str] = RUN_DIRECTORY_NAMES) -> list[str]:
+    """The entries of ``directory`` that rmsprl did not write (a name outside ``names``, the
+    job's log and their interrupted writes), sorted: the files a start, ``keep`` and
+    ``--restore`` must leave alone, so they refuse the place."""
+    if not directory.is_dir():
+        return []
+    names = tuple(names)
+    return sorted(p.name for p in directory.iterdir() if not _written_by_rmsprl(p.name, names))
 
 
 def provenance_commit(run_dir: Path) -> str | None:

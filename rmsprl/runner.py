@@ -170,7 +170,7 @@ class CurriculumRunner:
                 self.curriculum.iteration,
                 self.iterations,
             )
-        logger = configure(str(self.output_dir / "tensorboard"), ["tensorboard"])
+        logger = configure(str(self.output_dir / run_files.TENSORBOARD_DIR), ["tensorboard"])
         self.learner.set_logger(logger)
         self.curriculum.start_clock()
         checkpoints = CheckpointAtRolloutStart(self.checkpoint, self.iterations)

@@ -238,7 +238,8 @@ class SeedGroupRunner:
         with contextlib.ExitStack() as stack:
             stack.enter_context(self._write_errors_of(members))
             for m in members:
-                m.logger = configure(str(m.run.output_dir / "tensorboard"), ["tensorboard"])
+                events = m.run.output_dir / run_files.TENSORBOARD_DIR
+                m.logger = configure(str(events), ["tensorboard"])
                 m.metrics = stack.enter_context(
                     contextlib.closing(
                         MetricsWriter(

@@ -28,7 +28,7 @@ from hydra.core.utils import JobReturn, JobRuntime, JobStatus, configure_log, ru
 from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 
-from rmsprl import build, hydra_run
+from rmsprl import build, hydra_run, run_files
 from rmsprl import jobs as lifecycle
 from rmsprl.errors import RunError
 from rmsprl.run_directory import plan_start
@@ -54,7 +54,15 @@ def group_jobs(configs: Sequence[DictConfig], max_seeds: int) -> list[list[int]]
     out: list[list[int]] = []
     for members in groups.values():
         members.sort(key=lambda i: configs[i].seed)
-        out += [members[k : k + max_seeds] for k in range(0, len(members), max_seeds)]
+        # A seed asked for twice (seed=1,1) is one run directory: its second job goes to a
+        # later group, which finds the run finished (in one group it would wait on its own lock).
+        rounds: dict[int, list[int]] = {}
+        seen: dict[Any, int] = {}
+        for i in members:
+            k = seen[configs[i].seed] = seen.get(configs[i].seed, -1) + 1
+            rounds.setdefault(k, []).append(i)
+        for chunk in rounds.values():
+            out += [chunk[k : k + max_seeds] for k in range(0, len(chunk), max_seeds)]
     return out
 
 
@@ -103,24 +111,31 @@ def _run_accepted(jobs: list[_Job], stack: contextlib.ExitStack) -> None:
             group = build.group_runner([job.parts for job in jobs])
         results = group.run([job.plan for job in jobs])
     except lifecycle.RunFailed as err:  # cannot happen to configs checked one by one, but for a bug
-        for job in jobs:
-            job.fail(err)
+        _fail_unfinished(jobs, err)
         return
     except RunError as err:
         failed = lifecycle.stopped(err)
         log.error("%s", failed)
-        for job in jobs:
-            job.fail(failed)
+        _fail_unfinished(jobs, failed)
         return
     except Exception as err:
-        for job in jobs:
-            lifecycle.record_failure(job.output_dir, 1, f"{type(err).__name__}: {err}")
-            job.result.return_value = err
-            job.result.status = JobStatus.FAILED
+        _fail_unfinished(jobs, lifecycle.RunFailed(1, f"{type(err).__name__}: {err}"), err)
         return
     for job, rows in zip(jobs, results, strict=True):
-        job.result.return_value = lifecycle.final_return(rows)
-        job.result.status = JobStatus.COMPLETED
+        job.complete(rows)
+
+
+def _fail_unfinished(
+    jobs: list[_Job], err: lifecycle.RunFailed, returned: BaseException | None = None
+) -> None:
+    """The group stopped on ``err``: its seeds whose runs had finished (their marker and
+    files intact) are completed jobs, as they would be alone; the others failed."""
+    for job in jobs:
+        metrics = run_files.read_metrics(job.output_dir / run_files.METRICS_FILE)
+        if run_files.run_status(job.output_dir, metrics)[0] == run_files.FINISHED:
+            job.complete(run_files.read_rows(job.output_dir / run_files.METRICS_FILE))
+        else:
+            job.fail(err, returned)
 
 
 class _Job:
@@ -175,10 +190,14 @@ class _Job:
             return False
         return True
 
-    def fail(self, err: lifecycle.RunFailed) -> None:
+    def fail(self, err: lifecycle.RunFailed, returned: BaseException | None = None) -> None:
         lifecycle.record_failure(self.output_dir, err.code, str(err))
-        self.result.return_value = err
+        self.result.return_value = err if returned is None else returned
         self.result.status = JobStatus.FAILED
+
+    def complete(self, rows: list[dict[str, Any]]) -> None:
+        self.result.return_value = lifecycle.final_return(rows)
+        self.result.status = JobStatus.COMPLETED
 
 
 def _task_config(config: DictConfig) -> DictConfig:

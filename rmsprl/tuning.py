@@ -38,11 +38,13 @@ import fcntl
 import io
 import logging
 import math
+import re
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import optuna
 import pandas as pd
 from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -58,7 +60,9 @@ from rmsprl.analysis.sweep_report import (
     seed_mean_curve,
     write_report,
 )
+from rmsprl.errors import ConfigError
 from rmsprl.run_files import (
+    BASE_COLUMNS,
     METRICS_FILE,
     RUN_CONFIG_FILE,
     expected_iterations,
@@ -80,8 +84,15 @@ RUN_DIRS, ENV_STEPS, SAME_AS, ERROR = "run_dirs", "env_steps", "same_as", "error
 ROUND_START = "round_start"  # each run's env steps when the trial's current rung was launched
 
 
-class TuningError(ValueError):
-    """A tuning setting that cannot be used; the message names the field and what is allowed."""
+class TuningError(ConfigError):
+    """A tuning setting that cannot be used, as one line: ``"<field>: <what is wrong>"``."""
+
+    def __init__(self, line: str) -> None:
+        field, _, message = line.partition(": ")
+        super().__init__(field, message)
+
+    def within(self, prefix: str) -> TuningError:
+        return type(self)(f"{prefix}.{self.field}: {self.message}" if prefix else str(self))
 
 
 # ------------------------------------------------------------------------ what is searched
@@ -282,6 +293,7 @@ class Tuner:
         self.sweep_dir = Path(sweep_dir)
         self.record_dir = self.sweep_dir / TUNING_DIR / study.study_name
         self.criterion = criterion or Criterion()
+        self._draws = _seeded_draws(study.sampler)
 
     # The loop -------------------------------------------------------------------------------
 
@@ -346,6 +358,7 @@ class Tuner:
 
     def _ask(self) -> _Active:
         """A new trial, its setting drawn by the sampler."""
+        self._draws(len(self._trials()))
         trial = self.study.ask()
         params = {k: trial.suggest_categorical(k, v) for k, v in self.space.dimensions.items()}
         return _Active(trial=trial, params=params)
@@ -380,8 +393,20 @@ class Tuner:
             log.warning("trial %d: interrupted before its setting was drawn; failed", frozen.number)
             return None
         reached = len(frozen.intermediate_values)
-        log.info("trial %d (continued at rung %d)", frozen.number, reached + 1)
         started = dict(frozen.user_attrs.get(ROUND_START, {}))
+        if reached and not started:
+            # Its last rung was measured and reported, and the sweep stopped before it told
+            # the study what follows (complete, pruned, go on): decided now, as then.
+            log.info("trial %d (continued after rung %d's report)", frozen.number, reached)
+            measured = _Active(
+                trial=trial,
+                params=dict(frozen.params),
+                rung=reached - 1,
+                run_dirs=[Path(d) for d in frozen.user_attrs.get(RUN_DIRS, [])],
+            )
+            self._decide(measured, frozen.intermediate_values[max(frozen.intermediate_values)])
+            return None if measured.ended else measured
+        log.info("trial %d (continued at rung %d)", frozen.number, reached + 1)
         return _Active(trial=trial, params=dict(frozen.params), rung=reached, round_start=started)
 
     def _repeat(self, new: _Active, earlier: FrozenTrial) -> None:
@@ -478,6 +503,11 @@ class Tuner:
             self._fail(a, f"no evaluation of {self.criterion.metric} up to iteration {target}")
             return
         a.trial.report(value, target)
+        self._decide(a, value)
+
+    def _decide(self, a: _Active, value: float) -> None:
+        """After rung ``a.rung`` reported ``value``: complete, prune, or go on to the next."""
+        target = self.rungs[a.rung]
         last = a.rung == len(self.rungs) - 1
         if last:
             self.study.tell(a.trial, value)
@@ -589,12 +619,65 @@ class Tuner:
             yield
 
 
+def _seeded_draws(sampler: optuna.samplers.BaseSampler) -> Callable[[int], None]:
+    """What seeds the sampler's draws for trial ``number`` from its own seed and the number,
+    so that a study continued in a new process draws what the uninterrupted one drew (a
+    sampler seeded once would start its stream again: trial 1 would redraw trial 0's setting).
+
+    Optuna's samplers keep their stream in ``_rng`` (TPE also in its ``_random_sampler``'s),
+    set here; a sampler without one is left as it is.
+    """
+    streams = [s for s in (sampler, getattr(sampler, "_random_sampler", None)) if s is not None]
+    streams = [s for s in streams if isinstance(getattr(s, "_rng", None), np.random.RandomState)]
+    key = int(streams[0]._rng.randint(2**31)) if streams else 0  # fixed by the sampler's seed
+
+    def seed(number: int) -> None:
+        for s in streams:
+            s._rng = np.random.RandomState([key, number])
+
+    return seed
+
+
 def _grid_label(grid: Mapping[str, Sequence[Any]]) -> str:
     return "; ".join(f"{k}: {','.join(map(str, v))}" for k, v in sorted(grid.items()))
 
 
 def _label(params: Mapping[str, Any]) -> str:
     return ",".join(f"{k}={v}" for k, v in sorted(params.items()))
+
+
+STUDY_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+_METRIC = re.compile(r"teacher_(mean|std)_[0-9]+")
+
+
+def check_study_settings(
+    study_name: str, storage: str, metric: str, extra_metrics: Sequence[str] = ()
+) -> None:
+    """Refuse, in one line before any trial, a study name that is not a plain name (it names
+    a directory of the sweep's), a storage that is not a database URL and a metric that is not
+    a column of the trials' ``metrics.csv`` (the columns every run has, and the teacher's
+    ``extra_metrics``)."""
+    if not isinstance(study_name, str) or not STUDY_NAME.fullmatch(study_name):
+        raise TuningError(
+            f"hydra.sweeper.study_name: got {study_name!r}; allowed: a name of letters, "
+            "digits, '_', '.' and '-' that starts with a letter or digit"
+        )
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.exc import ArgumentError
+
+    try:
+        make_url(str(storage))
+    except ArgumentError:
+        raise TuningError(
+            f"hydra.sweeper.storage: got {storage!r}; allowed: a database URL, "
+            "e.g. sqlite:///<path>/tuning.db"
+        ) from None
+    columns = [*BASE_COLUMNS, *extra_metrics]
+    if metric not in columns and not _METRIC.fullmatch(str(metric)):
+        raise TuningError(
+            f"hydra.sweeper.metric: got {metric!r}; allowed: a column of metrics.csv "
+            f"({', '.join(columns)}, teacher_mean_<i>, teacher_std_<i>)"
+        )
 
 
 def open_study(

@@ -1,4 +1,6 @@
 import csv
+import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -110,3 +112,25 @@ def teleport(env, x: float, initial_pose: bool = False) -> None:
     qpos = (inner.init_qpos if initial_pose else inner.data.qpos).copy()
     qpos[0] = x
     inner.set_state(qpos, np.zeros(inner.model.nv))
+
+
+STRACE = shutil.which("strace")
+NO_STRACE = "the fault-injection tests need strace (apt-get install strace, as .ci/run does)"
+
+
+def strace(syscall: str, action: str, *paths: Path) -> tuple[str, ...]:
+    """Run under strace, ``action`` (``error=ENOSPC``, ``signal=KILL``) injected into every
+    ``syscall`` on one of ``paths`` (strace's -P: the path or a descriptor open on it)."""
+    assert STRACE is not None, NO_STRACE
+    return (
+        STRACE,
+        "-f",
+        "-qq",
+        "-o",
+        os.devnull,
+        "-e",
+        f"trace={syscall}",
+        "-e",
+        f"inject={syscall}:{action}",
+        *(f"-P{p}" for p in paths),
+    )

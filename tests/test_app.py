@@ -287,6 +287,27 @@ def test_the_app_runs_in_the_directory_run_files_names(tmp_path, multirun):
         assert (where / run_files.FAILURE_FILE).is_file(), result.stderr
 
 
+@pytest.mark.parametrize("multirun", [False, True], ids=["run", "multirun"])
+@pytest.mark.parametrize(
+    ("override", "field"),
+    [("seed=../../../../escaped/x", "seed"), ("+case.note=../../../../../escaped/y", "+case.note")],
+    ids=["seed", "another-override"],
+)
+def test_an_override_cannot_move_the_run_out_of_its_root(tmp_path, override, field, multirun):
+    """An override value with a '..' part is refused in one line naming it, and nothing is
+    written where it points (nor a lock, .hydra/ or failure.json)."""
+    work = tmp_path / "a" / "b" / "c"
+    work.mkdir(parents=True)
+    command = [sys.executable, "-m", "rmsprl", *(["-m"] if multirun else []), override]
+    result = subprocess.run(command, cwd=work, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 2, result.stderr[-2000:]
+    [line] = [line for line in result.stderr.splitlines() if "invalid config" in line]
+    assert line.startswith(f"rmsprl: invalid config: {field}: '../") and "outside its root" in line
+    assert "Traceback" not in result.stderr
+    written = [p.relative_to(work) for p in tmp_path.rglob("*") if p.is_file()]
+    assert written == ([Path("outputs/multirun.yaml")] if multirun else [])
+
+
 # Values the app refuses before it imports torch, SB3, JAX or a MuJoCo env (issue 19): the
 # schema's checks, which need no object built.
 REFUSED_BEFORE_HEAVY_IMPORTS = [

@@ -2,6 +2,10 @@
 
 import fcntl
 import logging
+import shutil
+import signal
+import subprocess
+import sys
 import tarfile
 
 import pytest
@@ -144,3 +148,117 @@ def test_the_command_line(tmp_path, runs, caplog):
         keep.main([str(root), str(tmp_path / "other"), "--only", "*seed9*"])
     assert keep.main([str(root), str(tmp_path / "one"), "--only", "*seed1"]) == 0
     assert [p.parent.name for p in (tmp_path / "one").rglob("metrics.csv")] == ["seed1"]
+
+
+# --- Nothing keep or --restore did not write is deleted; a kill leaves a copy whole ---------
+
+
+def test_a_place_holding_what_rmsprl_did_not_write_is_refused_and_kept(tmp_path, runs):
+    root, finished, _ = runs
+    rel = finished.relative_to(root)
+    kept_run = tmp_path / "kept" / rel
+    kept_run.mkdir(parents=True)
+    (kept_run / "README.md").write_text("mine")
+    for update in (False, True):
+        with pytest.raises(keep.KeepError, match=r"holds README\.md, which rmsprl did not write"):
+            keep.keep_run(finished, kept_run, update=update)
+    assert [p.name for p in kept_run.iterdir()] == ["README.md"]
+
+    keep.keep_run(finished, tmp_path / "good" / rel)
+    back = tmp_path / "back" / rel
+    (back / "mydata").mkdir(parents=True)
+    (back / "notes.txt").write_text("mine")
+    (back / "mydata" / "a.csv").write_text("1,2\n")
+    (outcome,) = keep.restore_all(tmp_path / "good", tmp_path / "back")
+    assert not outcome.done and "holds mydata, notes.txt, which rmsprl did not write" in outcome.why
+    assert sorted(str(p.relative_to(back)) for p in back.rglob("*")) == [
+        "mydata",
+        "mydata/a.csv",
+        "notes.txt",
+    ]
+    assert keep.main(["--restore", str(tmp_path / "good"), str(tmp_path / "back")]) == 1
+
+
+def _killed(tmp_path, code: str, *args: str) -> None:
+    """``python -m rmsprl.keep *args`` SIGKILLed where ``code`` (run first) says."""
+    script = tmp_path / "killed.py"
+    script.write_text(
+        "import os, signal, sys, shutil, tarfile\n"
+        "from rmsprl import keep\n"
+        "def die():\n    os.kill(os.getpid(), signal.SIGKILL)\n"
+        f"{code}\n"
+        "keep.main(sys.argv[1:])\n"
+    )
+    result = subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True)
+    assert result.returncode == -signal.SIGKILL, result.stderr[-2000:]
+
+
+def test_an_update_killed_between_its_renames_leaves_the_old_copy(tmp_path, runs):
+    """``--update`` moves the old copy aside, then renames the new one in: killed in between,
+    the next keep or restore puts the old copy back, never the unfinished new one."""
+    root, finished, _ = runs
+    rel = finished.relative_to(root)
+    kept, grown = tmp_path / "kept", tmp_path / "grown"
+    keep.keep_run(finished, kept / rel)
+    before = files_of(kept / rel)
+    shutil.copytree(root, grown)  # the same runs, their kept copies replaced by --update
+    (grown / rel / "rmsprl.log").write_text("gone on\n")
+    _killed(
+        tmp_path,
+        "real = os.replace\n"
+        "def replace(a, b):\n    real(a, b)\n"
+        "    if os.path.basename(b).startswith('.replaced-'):\n        die()\n"
+        "os.replace = replace",
+        str(grown),
+        str(kept),
+        "--update",
+        "--only",
+        str(rel),
+    )
+    assert not (kept / rel).exists() and (kept / rel).with_name(".replaced-" + rel.name).is_dir()
+    (outcome,) = keep.restore_all(kept, tmp_path / "back")
+    assert outcome.done and files_of(tmp_path / "back" / rel) == {
+        p: b for p, b in before.items() if p.name != "checkpoint.tar.xz"
+    }
+    assert files_of(kept / rel) == before
+    assert not list(kept.rglob(".replaced-*"))
+
+
+def test_a_keep_killed_while_it_copies_leaves_nothing_taken_for_a_run(tmp_path, runs):
+    from rmsprl.analysis.sweep_report import find_jobs
+
+    root, _, stopped = runs
+    kept = tmp_path / "kept"
+    _killed(tmp_path, "tarfile.open = lambda *a, **k: die()", str(root), str(kept), "--checkpoint")
+    [leftover] = [p for p in kept.rglob(".incomplete-*")]
+    assert (leftover / "metrics.csv").exists()
+    assert keep.run_directories(kept) == [] and find_jobs(kept) == []
+    with pytest.raises(SystemExit):  # no run to restore, in one line
+        keep.main(["--restore", str(kept), str(tmp_path / "back")])
+    assert not (tmp_path / "back").exists()
+    # Kept again, the leftover is replaced by the whole copy.
+    assert {o.done for o in keep.keep_all(root, kept, checkpoint=True)} == {True}
+    assert not list(kept.rglob(".incomplete-*")) and len(keep.run_directories(kept)) == 2
+
+
+def test_a_kept_root_inside_the_run_root_and_symbolic_links_are_refused(tmp_path, runs):
+    root, finished, _ = runs
+    copy = tmp_path / "outputs"
+    shutil.copytree(root, copy)
+    with pytest.raises(keep.KeepError, match="inside one another"):
+        keep.keep_all(copy, copy / "kept")
+    with pytest.raises(SystemExit):
+        keep.main([str(copy), str(copy / "kept")])
+    with pytest.raises(keep.KeepError, match="inside one another"):
+        keep.restore_all(copy, copy / "back")
+    assert not (copy / "kept").exists() and not (copy / "back").exists()
+
+    rel = finished.relative_to(root)
+    (copy / "linked").symlink_to(copy / rel, target_is_directory=True)
+    secret = tmp_path / "secret.txt"
+    secret.write_text("not the run's")
+    (copy / rel / "notes.txt").symlink_to(secret)
+    outcomes = {str(o.path): o for o in keep.keep_all(copy, tmp_path / "kept")}
+    assert not outcomes["linked"].done and "a symbolic link to" in outcomes["linked"].why
+    assert not outcomes[str(rel)].done and "symbolic link, notes.txt" in outcomes[str(rel)].why
+    assert not any(p.read_bytes() == b"not the run's" for p in (tmp_path / "kept").rglob("*.txt"))

@@ -112,7 +112,19 @@ def test_a_seed_groups_checkpoint_plays(tmp_path):
         (["{tmp}"], "run dir: {tmp} holds no run (no run_config.yaml); allowed: a run directory"),
         (["{run}", "--context", "9", "9"], "--context: got [9.0, 9.0]; allowed: 2 numbers within"),
         (["{run}", "--video", "{tmp}/x.avi"], "--video: got '{tmp}/x.avi'; allowed: a .gif or"),
-        (["{run}", "--episodes", "0"], "--episodes: got 0; allowed: an integer >= 1"),
+        (["{run}", "--episodes", "0"], "--episodes: got 0; allowed: 1 to 10000 with --context"),
+        (
+            ["{run}", "--episodes", "100000000", "--context", "0", "0"],
+            "--episodes: got 100000000; allowed: 1 to 10000 with --context",
+        ),
+        (["{run}", "--episodes", "4"], "--episodes: got 4; allowed: 1 to 3, the run's evaluation"),
+        (["{run}", "--context", "nan", "nan"], "--context: got [nan, nan]; allowed: 2 numbers"),
+        (["{run}", "--video", "{tmp}/x.gif", "--fps", "nan"], "--fps: got nan; allowed: a number"),
+        (["{run}", "--video", "{tmp}/x.gif", "--fps", "-5"], "--fps: got -5.0; allowed: a number"),
+        (
+            ["{run}", "--video", "{run}/metrics.csv/x.gif"],
+            "--video: got '{run}/metrics.csv/x.gif'; allowed: a file path in a directory",
+        ),
     ],
 )
 def test_bad_requests_get_one_line(tmp_path, two_door_run, args, message):

@@ -11,13 +11,20 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import REPO, compose_overrides, interrupt_after, metrics_rows, resumable
+from conftest import (
+    NO_STRACE,
+    REPO,
+    STRACE,
+    compose_overrides,
+    interrupt_after,
+    metrics_rows,
+    resumable,
+    strace,
+)
 
 from rmsprl.build import build_runner
 from rmsprl.run_files import FAILED, FINISHED, read_metrics, run_status
 
-STRACE = shutil.which("strace")
-NO_STRACE = "the fault-injection tests need strace (apt-get install strace, as .ci/run does)"
 # Three iterations of 203 steps: checkpoints after iterations 1 and 2, the final files after
 # iteration 3.
 ITERATIONS = 3
@@ -34,24 +41,6 @@ def app(run_dir: Path, *overrides: str, prefix: tuple[str, ...] = (), env=None):
         text=True,
         timeout=600,
         env=env,
-    )
-
-
-def strace(syscall: str, action: str, *paths: Path) -> tuple[str, ...]:
-    """Run under strace, ``action`` (``error=ENOSPC``, ``signal=KILL``) injected into every
-    ``syscall`` on one of ``paths`` (strace's -P: the path or a descriptor open on it)."""
-    assert STRACE is not None, NO_STRACE
-    return (
-        STRACE,
-        "-f",
-        "-qq",
-        "-o",
-        os.devnull,
-        "-e",
-        f"trace={syscall}",
-        "-e",
-        f"inject={syscall}:{action}",
-        *(f"-P{p}" for p in paths),
     )
 
 
@@ -362,3 +351,29 @@ def test_a_damaged_checkpoint_is_refused_in_one_line_before_it_is_loaded(
     result = app(run_dir)
     assert result.returncode == 0, result.stderr[-2000:]
     assert metrics_rows(run_dir) == reference
+
+
+@pytest.mark.parametrize(
+    "found",
+    [
+        {"metrics.csv": "mine\n", "teacher.json": "{}", ".incomplete-draft.txt": "draft"},
+        {"notes.txt": "mine", "mydata/a.csv": "1,2\n"},
+    ],
+    ids=["run-files-without-run_config", "a-users-files"],
+)
+def test_a_start_where_no_run_was_started_touches_nothing_it_did_not_write(tmp_path, found):
+    """A directory that holds no run (no ``run_config.yaml``, which a start writes first) but
+    files rmsprl did not write there is refused in one line naming them; none is removed."""
+    run_dir = tmp_path / "run"
+    for name, text in found.items():
+        (run_dir / name).parent.mkdir(parents=True, exist_ok=True)
+        (run_dir / name).write_text(text)
+    result = app(run_dir)
+    output = result.stdout + result.stderr
+    assert result.returncode == 2, output[-2000:]
+    [line] = [line for line in output.splitlines() if "invalid config: " in line]
+    assert "hydra.run.dir" in line and "which no start of rmsprl wrote" in line
+    for name in found:
+        assert name.split("/")[0] in line
+    assert {n: (run_dir / n).read_text() for n in found} == found
+    assert not (run_dir / "run_config.yaml").exists() and not (run_dir / "failure.json").exists()

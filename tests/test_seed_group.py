@@ -12,10 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, compose_overrides, interrupt_after, metrics_rows, resumable
+from conftest import REPO, compose_overrides, interrupt_after, metrics_rows, resumable, strace
 
 pytest.importorskip("rmsprl.batched_sac", exc_type=ImportError)  # the sbx extra
 
+from rmsprl import run_files  # noqa: E402
 from rmsprl.build import build_group, build_runner  # noqa: E402
 from rmsprl.checkpoint import latest_checkpoint  # noqa: E402
 from rmsprl.run_files import CHECKPOINTS_DIR, METRICS_FILE, read_metrics  # noqa: E402
@@ -302,3 +303,87 @@ def test_a_single_batched_run_resumes_like_a_single_run(tmp_path):
     reference.run()
     resumed_after_interruption(GROUP, tmp_path / "resumed", 2)
     assert metrics_rows(tmp_path / "resumed") == metrics_rows(tmp_path / "reference")
+
+
+def test_a_seed_asked_for_twice_runs_once_and_does_not_wait_on_itself(tmp_path):
+    """``seed=1,1``: one run directory, so its two jobs are two groups, one after the other
+    (in one group the second would wait on the first's lock for ever)."""
+    done = launch(*multirun(tmp_path, "1,1", "hydra/launcher=seed_groups"))
+    (run_dir,) = seed_dirs(tmp_path).values()
+    assert len(metrics_rows(run_dir)) == 6
+    assert "finished" in done.stdout + done.stderr
+
+
+def test_a_full_disk_at_one_seeds_final_checkpoint_fails_that_seed_alone(tmp_path):
+    """Seed 1 finishes (its marker written); then seed 2's final checkpoint hits a full disk.
+    Seed 1 stays finished, its job completed and no failure recorded; seed 2 failed, in one
+    line naming its file, and resumes to the whole run."""
+    from rmsprl.run_files import FINISHED, run_status
+
+    command = multirun(tmp_path, "1,2", "hydra/launcher=seed_groups")
+    seed2 = run_files.run_directory(
+        tmp_path, "two_door", "rm_sprl", "quick", 2, [o for o in LAUNCH if "=" in o]
+    )
+    final = seed2 / "checkpoints" / ".incomplete-iteration_000006" / "state.pkl"
+    done = subprocess.run(
+        [*strace("write", "error=ENOSPC", final), *command],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    dirs = seed_dirs(tmp_path)
+    assert dirs[2] == seed2, dirs
+    output = done.stdout + done.stderr
+    assert "No space left on device" in output, output[-3000:]
+    status = {s: run_status(d, read_metrics(d / "metrics.csv"))[0] for s, d in dirs.items()}
+    assert status == {1: FINISHED, 2: "failed"}
+    assert not (dirs[1] / "failure.json").exists() and (dirs[2] / "failure.json").exists()
+    reference = metrics_rows(dirs[1])
+    launch(*command)  # seed 2 resumes from its last checkpoint; seed 1 is found finished
+    assert len(metrics_rows(dirs[2])) == 6 and metrics_rows(dirs[1]) == reference
+
+
+def _children(pid: int) -> list[int]:
+    """Every child of ``pid``, whichever of its threads started it."""
+    return [
+        int(child)
+        for task in Path(f"/proc/{pid}/task").iterdir()
+        for child in (task / "children").read_text().split()
+    ]
+
+
+def _running(pid: int) -> bool:
+    """Alive and not a zombie (an orphan's parent may never reap it)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def test_a_killed_parallel_sweep_leaves_no_worker_training(tmp_path):
+    """``hydra.launcher.n_jobs=2``: the sweep's process SIGKILLed while both groups train, its
+    workers stop within seconds instead of training on to the end as orphans."""
+    command = [
+        *multirun(tmp_path, "1", "hydra/launcher=seed_groups", "hydra.launcher.n_jobs=2"),
+        "teacher.epsilon=0.05,0.1",
+        "runner.iterations=400",
+    ]
+    sweep = subprocess.Popen(command, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 600
+        while len(list(tmp_path.rglob("checkpoints/iteration_*"))) < 2:
+            assert sweep.poll() is None and time.monotonic() < deadline, sweep.stderr.read()
+            time.sleep(1)
+        workers = _children(sweep.pid)
+        assert workers
+    finally:
+        sweep.kill()
+        sweep.wait()
+    deadline = time.monotonic() + 30
+    while any(_running(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.5)
+    alive = [pid for pid in workers if _running(pid)]
+    for pid in alive:
+        os.kill(pid, signal.SIGKILL)
+    assert alive == []

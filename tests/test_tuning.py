@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 from conftest import REPO, metrics_rows
 from omegaconf import OmegaConf
+from optuna.trial import TrialState
 
 from rmsprl.analysis.sweep_report import Criterion
 from rmsprl.analysis.sweep_report import main as sweep_report_main
@@ -35,6 +36,7 @@ from rmsprl.tuning import (
     Outcome,
     Tuner,
     TuningError,
+    check_study_settings,
     open_study,
     rung_iterations,
     search_space,
@@ -248,7 +250,7 @@ def test_a_trial_is_the_seed_mean_curve_and_a_worse_one_is_pruned_and_marked(
             for d in dirs:  # shortened runs, visibly so: never ranked with the full ones
                 assert json.loads((d / PRUNED_FILE).read_text())["iterations"] == stopped
                 assert run_status(d, read_metrics(d / "metrics.csv"))[0] == PRUNED
-        if t.state == optuna.trial.TrialState.COMPLETE:
+        if t.state == optuna.trial.TrialState.COMPLETE and not t.user_attrs.get("same_as"):
             assert max(t.intermediate_values) == ITERATIONS
             assert all(run_status(d, None)[0] == FINISHED for d in dirs)
     # The best complete setting is the best of those tried in full, by the sweep report too.
@@ -322,6 +324,41 @@ def test_an_interrupted_study_continues_from_sqlite_and_its_runs(tmp_path):
         int(read_metrics(d / "metrics.csv").env_steps.iloc[-1]) for d in runs.root.glob("seed=*")
     )
     assert tuner.spent_env_steps() == trained
+
+
+def _study_as_run(tuner) -> list[tuple]:
+    return [(t.number, t.state, t.params, t.value) for t in tuner.study.trials]
+
+
+@pytest.mark.parametrize("stop", ["report-then-tell", "report-then-prune", "mid-rung"])
+def test_a_study_killed_anywhere_continues_to_the_uninterrupted_study(tmp_path, stop):
+    """Killed between a rung's report() and the tell() that follows (the last rung's, a prune)
+    or in the middle of a rung, a rerun continues the study to the trials of the uninterrupted
+    one: the same settings drawn in the same order, the same states and values."""
+    order = ("0.04", "0.01")  # trial 1 is the worse: pruned at its first rung
+    elsewhere = tmp_path / "reference"
+    reference = make_tuner(elsewhere, FakeRuns(elsewhere / "sweep"), n_trials=6, order=order)
+    reference.run()
+    assert reference.study.trials[1].state == TrialState.PRUNED
+    runs = FakeRuns(tmp_path / "sweep", stop_after=4 if stop == "mid-rung" else None)
+    tuner = make_tuner(tmp_path, runs, n_trials=6, order=order)
+    if stop != "mid-rung":
+        tell = tuner.study.tell
+
+        def killed_tell(trial, *args, **kw):
+            pruned = kw.get("state") == TrialState.PRUNED
+            completed = bool(args) and "state" not in kw
+            if pruned if "prune" in stop else completed:
+                tuner.study.tell = tell
+                raise KeyboardInterrupt  # the trial's value reported, the study not told
+            return tell(trial, *args, **kw)
+
+        tuner.study.tell = killed_tell
+    with pytest.raises(KeyboardInterrupt):
+        tuner.run()
+    again = make_tuner(tmp_path, FakeRuns(tmp_path / "sweep"), n_trials=6)
+    again.run()
+    assert _study_as_run(again) == _study_as_run(reference)
 
 
 def test_a_failing_setting_fails_its_trial_and_the_study_goes_on(tmp_path):
@@ -496,3 +533,50 @@ def test_the_measurement_ranks_the_studys_setting_in_the_grid(tmp_path):
     (out / "README.md").unlink()
     assert tuning_study_main(["--rebuild", str(out)]) == 0
     assert (out / "README.md").read_text() == text
+
+
+@pytest.mark.parametrize(
+    ("override", "line"),
+    [
+        ("hydra.sweeper.n_trials=-1", "hydra.sweeper.n_trials: must be an integer >= 1, got -1"),
+        ("hydra.sweeper.n_jobs=0", "hydra.sweeper.n_jobs: must be an integer >= 1, got 0"),
+        ("hydra.sweeper.max_env_steps=-5", "hydra.sweeper.max_env_steps: must be null or"),
+        ("hydra.sweeper.rungs=[2]", "hydra.sweeper.rungs: must be increasing shares"),
+        ("hydra.sweeper.rungs=[0.5,0.4]", "hydra.sweeper.rungs: must be increasing shares"),
+        ("hydra.sweeper.metric=nonexistent", "hydra.sweeper.metric: got 'nonexistent'; allowed"),
+        ("hydra.sweeper.study_name=../../away", "hydra.sweeper.study_name: got '../../away'"),
+        ("hydra.sweeper.storage=notaurl", "hydra.sweeper.storage: got 'notaurl'; allowed"),
+        ("runner.iterations=2,4", "runner.iterations: the rungs grow it to its one value"),
+    ],
+    ids=lambda v: v.split("=")[0] if "=" in v else None,
+)
+def test_every_setting_of_the_sweeper_is_refused_in_one_line_before_any_trial(
+    tmp_path, override, line
+):
+    result = run_tuning(tmp_path / "sweep", override)
+    assert result.returncode == 2, result.stderr[-3000:]
+    [printed] = result.stderr.strip().splitlines()
+    assert printed.startswith(f"rmsprl: invalid config: {line}")
+    assert "setup plugin alembic" not in result.stdout + result.stderr
+    assert not list(tmp_path.rglob("metrics.csv")) and not (tmp_path / "away").exists()
+
+
+def test_a_metric_of_the_teachers_own_may_be_tuned():
+    from rmsprl.teachers.self_paced import SelfPacedTeacher
+
+    check_study_settings("s", "sqlite:///x.db", "update_kl", SelfPacedTeacher.extra_metrics)
+    with pytest.raises(TuningError, match="hydra.sweeper.metric: got 'update_kl'"):
+        check_study_settings("s", "sqlite:///x.db", "update_kl")
+
+
+@pytest.mark.parametrize(
+    ("override", "line"),
+    [
+        ("hydra.launcher.n_jobs=0", "hydra.launcher.n_jobs: must be an integer >= 1, got 0"),
+        ("hydra.launcher.max_seeds=0", "hydra.launcher.max_seeds: must be an integer >= 1, got 0"),
+    ],
+)
+def test_a_bad_seed_groups_setting_is_refused_in_one_line(tmp_path, override, line):
+    result = run_sweep(tmp_path, "hydra/launcher=seed_groups", "learner=batched_sac", override)
+    assert result.returncode == 2, result.stderr[-3000:]
+    assert result.stderr.strip().splitlines() == [f"rmsprl: invalid config: {line}"]

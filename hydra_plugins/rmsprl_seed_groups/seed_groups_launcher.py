@@ -13,6 +13,7 @@ process. What a group does is :mod:`rmsprl.seed_group_jobs`'s.
 # where dataclasses cannot resolve string annotations.
 
 import logging
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +25,8 @@ from hydra.core.utils import JobReturn, configure_log, filter_overrides, setup_g
 from hydra.plugins.launcher import Launcher
 from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig, open_dict
+
+from rmsprl.errors import ConfigError
 
 log = logging.getLogger(__name__)
 
@@ -48,9 +51,13 @@ class SeedGroupsLauncher(Launcher):
     def __init__(self, n_jobs: int = 1, max_seeds: int = 10, pin_cores: bool = True) -> None:
         for name, value in (("n_jobs", n_jobs), ("max_seeds", max_seeds)):
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ValueError(f"hydra.launcher.{name}: must be an integer >= 1, got {value!r}")
+                raise ConfigError(
+                    f"hydra.launcher.{name}", f"must be an integer >= 1, got {value!r}"
+                )
         if not isinstance(pin_cores, bool):
-            raise ValueError(f"hydra.launcher.pin_cores: must be true or false, got {pin_cores!r}")
+            raise ConfigError(
+                "hydra.launcher.pin_cores", f"must be true or false, got {pin_cores!r}"
+            )
         self.n_jobs = n_jobs
         self.max_seeds = max_seeds
         self.pin_cores = pin_cores
@@ -95,7 +102,7 @@ class SeedGroupsLauncher(Launcher):
 
             state = Singleton.get_state()
             results = Parallel(n_jobs=self.n_jobs, backend="loky")(
-                delayed(self._run)(*a, state, self.pin_cores) for a in args
+                delayed(self._run)(*a, state, self.pin_cores, os.getpid()) for a in args
             )
         returns: list[Any] = [None] * len(configs)
         for group, group_returns in zip(groups, results, strict=True):
@@ -104,13 +111,19 @@ class SeedGroupsLauncher(Launcher):
         return returns
 
     def _run(
-        self, configs: list[DictConfig], singleton_state: dict[Any, Any], pin: bool = False
+        self,
+        configs: list[DictConfig],
+        singleton_state: dict[Any, Any],
+        pin: bool = False,
+        launched_by: int | None = None,
     ) -> list[JobReturn]:
         import contextlib
 
-        from rmsprl import seed_group_jobs
+        from rmsprl import jobs, seed_group_jobs
         from rmsprl.cores import claimed_core
 
+        if launched_by is not None and launched_by != os.getpid():  # a worker process
+            jobs.end_with(launched_by)
         setup_globals()
         Singleton.set_state(singleton_state)
         assert self.hydra_context is not None and self.task_function is not None

@@ -11,6 +11,7 @@ settings and hands the trials' jobs to the sweep's launcher.
 # structured config's annotations are read by OmegaConf.
 # ruff: noqa: UP006, UP035, UP045
 
+import importlib
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -108,6 +109,9 @@ class TPESweeper(Sweeper):
         rungs = tuning.rung_iterations(
             int(first.runner.iterations), int(first.runner.eval_every), self.rung_shares
         )
+        tuning.check_study_settings(
+            self.study_name, self.storage, self.metric, _teacher_metrics(first)
+        )
         sweep_dir = Path(str(self.config.hydra.sweep.dir))
         sweep_dir.mkdir(parents=True, exist_ok=True)
         OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
@@ -156,3 +160,14 @@ class TPESweeper(Sweeper):
             else:
                 outcomes.append(Outcome(ok=False, error=str(ret._return_value)))
         return outcomes
+
+
+def _teacher_metrics(cfg: DictConfig) -> tuple:
+    """The extra ``metrics.csv`` columns of the job's teacher class (its ``extra_metrics``)."""
+    from rmsprl import targets
+
+    name = OmegaConf.select(cfg, "teacher._target_")
+    if not isinstance(name, str) or not targets.is_allowed(name):
+        return ()  # the job itself refuses it, in one line
+    module, _, attribute = name.rpartition(".")
+    return tuple(getattr(importlib.import_module(module), attribute).extra_metrics)

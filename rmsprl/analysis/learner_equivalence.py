@@ -32,7 +32,7 @@ import pandas as pd
 from omegaconf import OmegaConf
 from scipy import stats as scipy_stats
 
-from rmsprl import CONF_DIR
+from rmsprl import CONF_DIR, atomic
 from rmsprl.analysis.comparisons import mean_effect, rank_effect
 from rmsprl.analysis.markdown import markdown_table
 from rmsprl.analysis.plots import LineStyle, plot_band
@@ -404,7 +404,9 @@ def read_app_runs(
     rows = []
     for learner, root in sweep_dirs.items():
         paths = sorted(
-            p for p in Path(root).rglob(METRICS_FILE) if any(_seed_of(q) for q in p.parts)
+            p
+            for p in Path(root).rglob(METRICS_FILE)
+            if any(_seed_of(q) for q in p.parts) and not atomic.is_leftover(p.relative_to(root))
         )
         if not paths:
             raise ValueError(f"--runs {root}: no run (seed<N>/…/{METRICS_FILE}) below it")

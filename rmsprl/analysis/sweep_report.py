@@ -37,7 +37,7 @@ import pandas as pd
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf
 
-from rmsprl import CONF_DIR
+from rmsprl import CONF_DIR, atomic
 from rmsprl.analysis.markdown import markdown_table, section
 from rmsprl.analysis.stats import normalized_area, settled_at
 from rmsprl.run_files import (
@@ -97,9 +97,14 @@ class Sweep:
 
 
 def find_jobs(root: Path) -> list[Path]:
-    """Every job directory under ``root``: a directory with Hydra's ``.hydra/overrides.yaml``."""
+    """Every job directory under ``root``: a directory with Hydra's ``.hydra/overrides.yaml``
+    (not the leftover of an interrupted copy)."""
     found = (p.parent.parent for p in root.rglob("overrides.yaml") if p.parent.name == HYDRA_DIR)
-    return sorted(p for p in found if ".submitit" not in p.relative_to(root).parts)
+    return sorted(
+        p
+        for p in found
+        if ".submitit" not in (rel := p.relative_to(root)).parts and not atomic.is_leftover(rel)
+    )
 
 
 def read_job(job_dir: Path) -> tuple[list[str], dict[str, str]]:

@@ -38,6 +38,13 @@ CRITERIA = {"aic": GaussianMixture.aic, "bic": GaussianMixture.bic}
 class ALPGMMTeacher(Teacher):
     """Samples contexts from a GMM over (context, absolute learning progress)."""
 
+    extra_metrics = (
+        "alp_gmm_fits",
+        "alp_gmm_components",
+        "alp_gmm_mean_alp",
+        "alp_gmm_max_arm_alp",
+    )
+
     def __init__(
         self,
         p_rand: float,
@@ -172,9 +179,6 @@ class ALPGMMTeacher(Teacher):
             "alp_gmm_mean_alp": float(points[:, -1].mean()) if len(points) else float("nan"),
             "alp_gmm_max_arm_alp": float(self.means[:, -1].max()) if fitted else float("nan"),
         }
-
-    def extra_metric_names(self) -> list[str]:
-        return ["alp_gmm_fits", "alp_gmm_components", "alp_gmm_mean_alp", "alp_gmm_max_arm_alp"]
 
     def metrics(self) -> dict[str, float]:
         """Mean and std of the last ``n_rollout`` contexts handed out (no target: no KL)."""

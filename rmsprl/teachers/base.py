@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -46,9 +46,13 @@ class Teacher(ABC):
     def update(self, episodes: Sequence[Episode]) -> dict[str, float]:
         """Learn from the episodes that finished in one iteration; return the update's metrics."""
 
+    # Names of the diagnostics ``update`` returns: extra columns of ``metrics.csv`` (a class's
+    # own, so that a tuning study can check its metric before any trial).
+    extra_metrics: ClassVar[tuple[str, ...]] = ()
+
     def extra_metric_names(self) -> list[str]:
         """Names of the diagnostics ``update`` returns: extra columns of ``metrics.csv``."""
-        return []
+        return list(self.extra_metrics)
 
     @abstractmethod
     def metrics(self) -> dict[str, float]:

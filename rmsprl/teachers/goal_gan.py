@@ -44,6 +44,13 @@ _FAKE, _REAL = -1.0, 1.0
 class GoalGANTeacher(Teacher):
     """Proposes contexts of intermediate difficulty with a goal GAN (Florensa et al. 2018)."""
 
+    extra_metrics = (
+        "goal_gan_fits",
+        "goal_gan_skipped_fits",
+        "goal_gan_good_share",
+        "goal_gan_success_buffer",
+    )
+
     def __init__(
         self,
         initial: GaussianContextDistribution,
@@ -292,14 +299,6 @@ class GoalGANTeacher(Teacher):
             "goal_gan_good_share": self._good_share,
             "goal_gan_success_buffer": len(self._success_buffer),
         }
-
-    def extra_metric_names(self) -> list[str]:
-        return [
-            "goal_gan_fits",
-            "goal_gan_skipped_fits",
-            "goal_gan_good_share",
-            "goal_gan_success_buffer",
-        ]
 
     def metrics(self) -> dict[str, float]:
         """Mean and std of the last ``n_rollout`` contexts handed out (no target: no KL)."""

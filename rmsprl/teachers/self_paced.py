@@ -338,6 +338,8 @@ class SelfPacedTeacher(Teacher):
     its step, ``update_kl`` = KL(ρ_new ‖ ρ_old).
     """
 
+    extra_metrics = ("update_kl",)
+
     def __init__(
         self,
         initial: GaussianContextDistribution,
@@ -419,9 +421,6 @@ class SelfPacedTeacher(Teacher):
 
     def metrics(self) -> dict[str, float]:
         return distribution_metrics(self.distribution, self.target)
-
-    def extra_metric_names(self) -> list[str]:
-        return ["update_kl"]
 
     def alpha(self, batch: EpisodeBatch) -> float:
         """α_k: 0 for the first K_α updates, then ζ · max(0, γ · mean_i R_i) / KL(ρ ‖ φ).
