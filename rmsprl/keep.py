@@ -249,6 +249,8 @@ def keep_all(
             outcomes.append(Outcome(rel, True))
         except KeepError as err:
             outcomes.append(Outcome(rel, False, str(err)))
+        except OSError as err:  # an unwritable or full destination: nothing of it kept
+            outcomes.append(Outcome(rel, False, f"cannot write {kept_root / rel} ({_why(err)})"))
     return outcomes
 
 
@@ -265,7 +267,13 @@ def restore_all(kept_root: Path, root: Path, only: str = "*") -> list[Outcome]:
             outcomes.append(Outcome(rel, True))
         except KeepError as err:
             outcomes.append(Outcome(rel, False, str(err)))
+        except OSError as err:
+            outcomes.append(Outcome(rel, False, f"cannot write {root / rel} ({_why(err)})"))
     return outcomes
+
+
+def _why(err: OSError) -> str:
+    return err.strerror or type(err).__name__
 
 
 def _links(root: Path, only: str) -> list[Outcome]:

@@ -687,14 +687,23 @@ def open_study(
     logging.getLogger("alembic").setLevel(logging.WARNING)  # the storage's schema set-up lines
     if storage.startswith("sqlite:///"):
         Path(storage.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
-    return optuna.create_study(
-        study_name=name,
-        storage=storage,
-        sampler=sampler,
-        pruner=pruner,
-        direction="maximize",
-        load_if_exists=True,
-    )
+    from sqlalchemy.exc import SQLAlchemyError
+
+    try:
+        return optuna.create_study(
+            study_name=name,
+            storage=storage,
+            sampler=sampler,
+            pruner=pruner,
+            direction="maximize",
+            load_if_exists=True,
+        )
+    except SQLAlchemyError as err:  # a damaged or foreign file: left exactly as it is
+        reason = str(getattr(err, "orig", None) or type(err).__name__).splitlines()[0]
+        raise TuningError(
+            f"hydra.sweeper.storage: {storage} is not a study database Optuna can read "
+            f"({reason}); left as it is: restore it, or give another storage"
+        ) from None
 
 
 def describe(space: SearchSpace, rungs: Sequence[int], budget: Budget) -> str:

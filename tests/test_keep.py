@@ -262,3 +262,13 @@ def test_a_kept_root_inside_the_run_root_and_symbolic_links_are_refused(tmp_path
     assert not outcomes["linked"].done and "a symbolic link to" in outcomes["linked"].why
     assert not outcomes[str(rel)].done and "symbolic link, notes.txt" in outcomes[str(rel)].why
     assert not any(p.read_bytes() == b"not the run's" for p in (tmp_path / "kept").rglob("*.txt"))
+
+
+def test_an_unwritable_destination_is_one_line_per_run(tmp_path, runs, caplog):
+    root, _, _ = runs
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a directory")
+    caplog.set_level(logging.INFO)
+    assert keep.main([str(root), str(blocker / "kept")]) == 1
+    assert "cannot write" in caplog.text and "0 of 2 runs kept" in caplog.text
+    assert blocker.read_text() == "not a directory"

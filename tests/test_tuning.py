@@ -580,3 +580,19 @@ def test_a_bad_seed_groups_setting_is_refused_in_one_line(tmp_path, override, li
     result = run_sweep(tmp_path, "hydra/launcher=seed_groups", "learner=batched_sac", override)
     assert result.returncode == 2, result.stderr[-3000:]
     assert result.stderr.strip().splitlines() == [f"rmsprl: invalid config: {line}"]
+
+
+@pytest.mark.parametrize(
+    "content", [b"not a database at all" * 50, b"SQLite format 3\0"], ids=["garbage", "truncated"]
+)
+def test_a_damaged_study_file_is_refused_in_one_line_and_left_as_it_is(tmp_path, content):
+    sweep = tmp_path / "sweep"
+    sweep.mkdir()
+    (sweep / "tuning.db").write_bytes(content)
+    result = run_tuning(sweep)
+    assert result.returncode == 2, result.stderr[-3000:]
+    [printed] = result.stderr.strip().splitlines()
+    assert printed.startswith("rmsprl: invalid config: hydra.sweeper.storage: sqlite:///")
+    assert "is not a study database Optuna can read" in printed
+    assert (sweep / "tuning.db").read_bytes() == content
+    assert not list(tmp_path.rglob("metrics.csv"))
