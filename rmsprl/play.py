@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from rmsprl import run_files
@@ -83,9 +84,33 @@ def read_config(run_dir: Path) -> DictConfig:
     """The run's composed config, its ``_target_``s checked against the app's allow-list."""
     from rmsprl import targets
 
-    cfg = OmegaConf.load(run_dir / run_files.RUN_CONFIG_FILE)
+    path = run_dir / run_files.RUN_CONFIG_FILE
+    try:
+        recorded = yaml.safe_load(path.read_text())  # plain YAML: no tag builds an object
+    except (OSError, yaml.YAMLError) as err:
+        reason = str(err).splitlines()[0]
+        raise PlayError(f"run dir: {path} is unreadable ({reason})") from None
+    if not isinstance(recorded, dict):
+        raise PlayError(f"run dir: {path} does not hold a config")
+    if (where := _interpolation(recorded)) is not None:
+        raise PlayError(
+            f"run dir: {path} holds an interpolation at {where} (a run records its config "
+            "resolved: values only); allowed: a run_config.yaml the run wrote"
+        )
+    cfg = OmegaConf.create(recorded)
     targets.check_config(cfg)
     return cfg
+
+
+def _interpolation(node: Any, where: str = "") -> str | None:
+    """The first key of ``node`` whose value holds ``${…}`` (or None)."""
+    if isinstance(node, dict):
+        items = ((f"{where}.{k}" if where else str(k), v) for k, v in node.items())
+    elif isinstance(node, list):
+        items = ((f"{where}[{i}]", v) for i, v in enumerate(node))
+    else:
+        return where if isinstance(node, str) and "${" in node else None
+    return next((found for key, v in items if (found := _interpolation(v, key)) is not None), None)
 
 
 def _sb3_policy(path: Path, deterministic: bool) -> Policy:

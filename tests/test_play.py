@@ -135,3 +135,34 @@ def test_bad_requests_get_one_line(tmp_path, two_door_run, args, message):
         result.stderr.startswith(f"rmsprl-play: {message.format(**fill)}")
     )
     assert "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (
+            lambda text: "evil: !!python/object/apply:os.system ['touch {tmp}/ran']\n" + text,
+            "run_config.yaml is unreadable (could not determine a constructor for the tag",
+        ),
+        (
+            lambda text: text.replace("id: rmsprl/TwoDoor-v0", "id: ${{oc.env:HOME}}"),
+            "run_config.yaml holds an interpolation at env.id",
+        ),
+    ],
+    ids=["python-tag", "interpolation"],
+)
+def test_a_tampered_run_config_is_refused_in_one_line_and_runs_nothing(
+    tmp_path, two_door_run, edit, message
+):
+    import shutil
+
+    run_dir = tmp_path / "run"
+    shutil.copytree(two_door_run, run_dir)
+    config = run_dir / "run_config.yaml"
+    assert "id: rmsprl/TwoDoor-v0" in config.read_text()
+    config.write_text(edit(config.read_text()).format(tmp=tmp_path))
+    result = cli(str(run_dir))
+    assert result.returncode == 2
+    [line] = result.stderr.strip().splitlines()
+    assert line.startswith(f"rmsprl-play: run dir: {config} ") and message in line
+    assert not (tmp_path / "ran").exists()
