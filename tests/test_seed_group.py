@@ -45,6 +45,14 @@ def test_a_seed_learns_the_same_alone_and_in_a_group(tmp_path):
     among = run_group([1, 2, 3], tmp_path / "among")
     again = run_group([1, 2, 3], tmp_path / "again")
     assert metrics_rows(alone[0]) == metrics_rows(among[1])
+    # Not only the rows: the weights and the replay buffer, bit for bit (issue 40's 1e-7).
+    from stable_baselines3 import SAC
+
+    weights = [SAC.load(d / "policy.zip").policy.state_dict() for d in (alone[0], among[1])]
+    assert all(weights[0][k].equal(weights[1][k]) for k in weights[0])
+    final = [latest_checkpoint(d) for d in (alone[0], among[1])]
+    for name in ("learner.zip", "replay_buffer.pkl"):
+        assert (final[0] / name).read_bytes() == (final[1] / name).read_bytes(), name
     for first, second in zip(among, again, strict=True):
         assert metrics_rows(first) == metrics_rows(second)
     assert metrics_rows(among[0]) != metrics_rows(among[1])  # the seeds are not copies
