@@ -132,6 +132,11 @@ def cli() -> None:
             sys.exit(2)
         if user_setting is not None:
             raise
+        if (failed := cause_of(err, RunFailed)) is not None:
+            # A multirun's job failed: each failed job logged its line and wrote failure.json;
+            # Hydra re-raises the first at the sweep's end, which is one line here too.
+            print(f"rmsprl: a job of the multirun failed: {failed}", file=sys.stderr)
+            sys.exit(1)
         os.environ.pop("HYDRA_FULL_ERROR")
         run_and_report(functools.partial(_raise, err))
     finally:

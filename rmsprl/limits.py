@@ -34,3 +34,5 @@ MAX_UPDATES_PER_CALL = 4096
 MAX_EPISODE_STEPS = 1_000_000
 # learner.lanes (learner=batched_sac, seed_axis=vmap) [10]: every group is padded to a multiple.
 MAX_LANES = 1024
+# Layer widths of a learner's networks (net_arch): a 65,536-wide 256-input layer is 64 MiB.
+MAX_WIDTH = 65_536

@@ -22,6 +22,7 @@ import ast
 import dataclasses
 import inspect
 import math
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -305,6 +306,54 @@ def _check_ent_coef(where: str, value: Any) -> None:
         )
 
 
+_ACTIVATION = re.compile(r"torch\.nn\.[A-Z][A-Za-z0-9_]*")
+
+
+def _check_policy_kwargs(where: str, value: Any) -> None:
+    """The networks: ``net_arch`` a list of widths >= 1 (or ``{pi: …, qf: …}``), and
+    ``activation_fn`` a ``torch.nn`` class by its path (whether it exists is known once torch
+    is imported, when the learner is built)."""
+    if not isinstance(value, dict):
+        raise ConfigError(where, f"must be a mapping (net_arch, activation_fn), got {value!r}")
+    arch = value.get("net_arch")
+    if arch is not None:
+        lists = arch.items() if isinstance(arch, dict) else [("", arch)]
+        for key, widths in lists:
+            field_ = f"{where}.net_arch{f'.{key}' if key else ''}"
+            ok = (
+                isinstance(widths, list)
+                and widths
+                and all(
+                    isinstance(w, int) and not isinstance(w, bool) and 1 <= w <= limits.MAX_WIDTH
+                    for w in widths
+                )
+            )
+            if not ok or (isinstance(arch, dict) and set(arch) != {"pi", "qf"}):
+                raise ConfigError(
+                    field_,
+                    f"must be a list of layer widths, integers in [1, {limits.MAX_WIDTH}] (or "
+                    f"pi and qf lists), got {widths if key else arch!r}",
+                )
+    activation = value.get("activation_fn")
+    # A class's path (learner=batched_sac), or a node that takes it as `path` (get_class, for
+    # SB3) or `name` (rmsprl.sbx_sac.flax_activation, for sbx).
+    key = (
+        next((k for k in ("path", "name") if k in activation), None)
+        if isinstance(activation, dict)
+        else ""
+    )
+    path = activation.get(key) if key else activation
+    if (
+        activation is not None
+        and key is not None
+        and not (isinstance(path, str) and _ACTIVATION.fullmatch(path))
+    ):
+        raise ConfigError(
+            f"{where}.activation_fn{f'.{key}' if key else ''}",
+            f"must be a torch.nn class by its path (torch.nn.ReLU, torch.nn.Tanh, …), got {path!r}",
+        )
+
+
 def _one_of(*choices: str) -> Callable[[str, Any], None]:
     def check(where: str, value: Any) -> None:
         if value not in choices:
@@ -334,7 +383,9 @@ class SACKeys:
     """env steps per gradient step"""
     ent_coef: Any = field(default="auto", metadata={"check": _check_ent_coef})
     """auto (tuned, from 1.0), auto_<initial value> or a fixed number"""
-    policy_kwargs: dict[str, Any] = field(default_factory=dict)
+    policy_kwargs: dict[str, Any] = field(
+        default_factory=dict, metadata={"check": _check_policy_kwargs}
+    )
     """net_arch and activation_fn of the networks"""
 
 

@@ -218,6 +218,9 @@ BAD_VALUES = [
     ("teacher.sigma_lb=[inf,1.0]", "teacher.sigma_lb: must be a finite number, got inf"),
     ("learner.ent_coef=auto_0", "learner.ent_coef: must be auto, auto_<initial value > 0> or"),
     ("torch_threads=0", "torch_threads: must be an integer in [1, 256], got 0"),
+    ("case.sac.net_arch=[0]", "case.sac.net_arch: must be a list of layer widths, integers in"),
+    ("case.sac.net_arch=[]", "case.sac.net_arch: must be a list of layer widths, integers in"),
+    ("case.sac.activation_fn=torch.nn.relu", "case.sac.activation_fn: must be a torch.nn class"),
 ]
 
 

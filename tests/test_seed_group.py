@@ -395,3 +395,25 @@ def test_a_killed_parallel_sweep_leaves_no_worker_training(tmp_path):
     for pid in alive:
         os.kill(pid, signal.SIGKILL)
     assert alive == []
+
+
+def test_a_groups_bad_learner_setting_is_refused_before_its_start_in_one_line(tmp_path):
+    """``case.sac.net_arch=[0]`` in a seed group: refused for each seed, naming the key the
+    user wrote, before any start line, provenance or metadata; the sweep ends in one line."""
+    done = subprocess.run(
+        multirun(tmp_path, "1,2", "hydra/launcher=seed_groups", "case.sac.net_arch=[0]"),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    output = done.stdout + done.stderr
+    assert done.returncode == 1, output[-3000:]
+    refusal = "invalid config: case.sac.net_arch: must be a list of layer widths"
+    assert output.count(refusal) == 3  # each seed's line, and the sweep's last
+    assert "Traceback" not in output and "learner.net_arch" not in output
+    assert done.stderr.strip().splitlines()[-1].startswith("rmsprl: a job of the multirun failed")
+    assert " -> " not in output  # no start line
+    for run_dir in seed_dirs(tmp_path).values():
+        assert not (run_dir / "provenance.json").exists()
+        assert json.loads((run_dir / "failure.json").read_text())["exit_code"] == 2
