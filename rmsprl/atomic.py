@@ -85,11 +85,12 @@ def replacing(path: Path) -> Iterator[Path]:
 
     A directory is renamed onto an empty one; a non-empty one is first renamed aside
     (:func:`replaced_path`) and removed once the new one is in place, so a kill in between
-    leaves the old content whole, which :func:`recover` puts back.
+    leaves the old content whole, which :func:`recover` puts back (the callers that replace
+    directories, :mod:`rmsprl.keep`, recover before they look at ``path``).
     """
-    recover(path)
     tmp = temporary_path(path)
     _remove(tmp)
+    aside = False
     try:
         yield tmp
         fsync_path(tmp)
@@ -99,7 +100,8 @@ def replacing(path: Path) -> Iterator[Path]:
         os.replace(tmp, path)
     except BaseException:
         _remove(tmp)
-        recover(path)
+        if aside:
+            recover(path)
         raise
     fsync_path(path.parent)
     if aside:

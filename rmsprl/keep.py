@@ -56,6 +56,7 @@ from rmsprl.run_files import (
     TIMING_COLUMNS,
     checkpoint_directories,
     foreign_entries,
+    listed,
     read_metrics,
     read_rows,
     run_status,
@@ -115,8 +116,9 @@ def _check_place(place: Path, holds_run: str) -> None:
     absent or empty place is fine, and a run's place only where ``holds_run`` is empty."""
     found = foreign_entries(place, (*RUN_DIRECTORY_NAMES, CHECKPOINT_ARCHIVE))
     if found:
-        shown = ", ".join(found[:3]) + (f" and {len(found) - 3} more" if len(found) > 3 else "")
-        raise KeepError(f"{place} holds {shown}, which rmsprl did not write; nothing replaced")
+        raise KeepError(
+            f"{place} holds {listed(found)}, which rmsprl did not write; nothing replaced"
+        )
     if holds_run and _holds_a_run(place):
         raise KeepError(f"{place} already holds a run{holds_run}")
 
@@ -241,8 +243,9 @@ def keep_all(
     check_roots(root, kept_root)
     for back in atomic.recover_all(kept_root):
         log.warning("%s: put the kept copy back that an interrupted --update had moved", back)
-    outcomes = _links(root, only)
-    for run_dir in run_directories(root, only):
+    runs = run_directories(root, only)
+    outcomes = _links(root, runs, only)
+    for run_dir in runs:
         rel = run_dir.relative_to(root)
         try:
             keep_run(run_dir, kept_root / rel, checkpoint, update)
@@ -259,8 +262,9 @@ def restore_all(kept_root: Path, root: Path, only: str = "*") -> list[Outcome]:
     check_roots(kept_root, root)
     for back in atomic.recover_all(kept_root):
         log.warning("%s: put the kept copy back that an interrupted --update had moved", back)
-    outcomes = _links(kept_root, only)
-    for kept_dir in run_directories(kept_root, only):
+    kept = run_directories(kept_root, only)
+    outcomes = _links(kept_root, kept, only)
+    for kept_dir in kept:
         rel = kept_dir.relative_to(kept_root)
         try:
             restore_run(kept_dir, root / rel)
@@ -276,10 +280,9 @@ def _why(err: OSError) -> str:
     return err.strerror or type(err).__name__
 
 
-def _links(root: Path, only: str) -> list[Outcome]:
-    """The symbolic links below ``root`` outside any run, each reported as left (the runs
-    that hold one refuse themselves)."""
-    runs = run_directories(root, only)
+def _links(root: Path, runs: Sequence[Path], only: str) -> list[Outcome]:
+    """The symbolic links below ``root`` outside any of its ``runs``, each reported as left
+    (the runs that hold one refuse themselves)."""
     return [
         Outcome(link.relative_to(root), False, f"a symbolic link to {os.readlink(link)}, not kept")
         for link in symbolic_links(root)

@@ -250,7 +250,7 @@ class VideoWriter:
             existing = existing.parent
         if path.is_dir() or (existing != path.absolute() and not existing.is_dir()):
             raise PlayError(f"--video: got {str(path)!r}; allowed: a file path in a directory")
-        if not os.access(existing if existing != path.absolute() else path, os.W_OK):
+        if not os.access(existing, os.W_OK):
             raise PlayError(f"--video: {str(existing)!r} is not writable by this user")
         if suffix == ".mp4":
             try:

@@ -186,10 +186,9 @@ def _check_a_place_to_start(run_dir: Path) -> None:
         return
     found = run_files.foreign_entries(run_dir, run_files.BEFORE_A_RUN)
     if found:
-        shown = ", ".join(found[:3]) + (f" and {len(found) - 3} more" if len(found) > 3 else "")
         raise ConfigError(
             "hydra.run.dir",
-            f"{run_dir} holds {shown}, which no start of rmsprl wrote, and no "
+            f"{run_dir} holds {run_files.listed(found)}, which no start of rmsprl wrote, and no "
             f"{run_files.RUN_CONFIG_FILE}; nothing there is touched: allowed: an empty or absent "
             "directory, or one of rmsprl's runs",
         )

@@ -299,6 +299,12 @@ def _written_by_rmsprl(name: str, names: Iterable[str]) -> bool:
     return name in names or (name.endswith(LOG_SUFFIX) and not name.startswith("."))
 
 
+def listed(names: Sequence[str], at_most: int = 3) -> str:
+    """``a, b, c and 2 more``: names for a one-line message."""
+    more = len(names) - at_most
+    return ", ".join(names[:at_most]) + (f" and {more} more" if more > 0 else "")
+
+
 def foreign_entries(directory: Path, names: Iterable[str] = RUN_DIRECTORY_NAMES) -> list[str]:
     """The entries of ``directory`` that rmsprl did not write (a name outside ``names``, the
     job's log and their interrupted writes), sorted: the files a start, ``keep`` and

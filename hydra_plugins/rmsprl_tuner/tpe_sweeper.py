@@ -11,7 +11,6 @@ settings and hands the trials' jobs to the sweep's launcher.
 # structured config's annotations are read by OmegaConf.
 # ruff: noqa: UP006, UP035, UP045
 
-import importlib
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -164,10 +163,11 @@ class TPESweeper(Sweeper):
 
 def _teacher_metrics(cfg: DictConfig) -> tuple:
     """The extra ``metrics.csv`` columns of the job's teacher class (its ``extra_metrics``)."""
+    from hydra.utils import get_class
+
     from rmsprl import targets
 
     name = OmegaConf.select(cfg, "teacher._target_")
     if not isinstance(name, str) or not targets.is_allowed(name):
         return ()  # the job itself refuses it, in one line
-    module, _, attribute = name.rpartition(".")
-    return tuple(getattr(importlib.import_module(module), attribute).extra_metrics)
+    return tuple(get_class(name).extra_metrics)
