@@ -97,6 +97,10 @@ def read_config(run_dir: Path) -> DictConfig:
             f"run dir: {path} holds an interpolation at {where} (a run records its config "
             "resolved: values only); allowed: a run_config.yaml the run wrote"
         )
+    try:
+        env_settings(recorded.get("env"))
+    except PlayError as err:
+        raise PlayError(f"run dir: {path} holds an env rmsprl does not make: {err}") from None
     cfg = OmegaConf.create(recorded)
     targets.check_config(cfg)
     return cfg
@@ -162,6 +166,54 @@ def load_policy(
     path = run_files.POLICY_FILE if checkpoint is None else None
     zip_path = run_dir / path if path else checkpoint / "learner.zip"
     return loaders[target](zip_path, deterministic)
+
+
+# Hydra's own keys of an env node: not keyword values of the env.
+_HYDRA_KEYS = frozenset({"_target_", "_partial_", "_convert_", "_recursive_", "_args_"})
+
+
+def make_env(recorded: DictConfig, render_mode: str | None = None) -> Any:
+    """The run's env, made by ``gymnasium.make`` from its recorded id and keyword values.
+
+    No recorded node is instantiated (:func:`env_settings` decides what may be made).
+    """
+    import gymnasium
+
+    env_id, kwargs = env_settings(OmegaConf.to_container(recorded, resolve=False))
+    return gymnasium.make(env_id, render_mode=render_mode, **kwargs)
+
+
+def env_settings(node: Any) -> tuple[str, dict[str, Any]]:
+    """``(id, keyword values)`` of a recorded env node, or a :class:`PlayError`: the id must be
+    one of rmsprl's registered env ids, every other value plain data (no ``_target_``), so a
+    ``run_config.yaml`` can only choose among the project's envs and their settings."""
+    import gymnasium
+
+    import rmsprl  # noqa: F401  (registers the env ids)
+
+    ids = sorted(name for name in gymnasium.registry if name.startswith("rmsprl/"))
+    if not isinstance(node, dict) or node.get("_target_") != "gymnasium.make":
+        target = node.get("_target_") if isinstance(node, dict) else node
+        raise PlayError(f"env._target_: got {target!r}; allowed: 'gymnasium.make'")
+    if node.get("id") not in ids:
+        raise PlayError(f"env.id: got {node.get('id')!r}; allowed: one of {ids}")
+    kwargs = {key: value for key, value in node.items() if key not in _HYDRA_KEYS}
+    if (where := _nested_target(kwargs, "env")) is not None:
+        raise PlayError(f"{where}: got a node with a _target_; allowed: plain values")
+    return kwargs.pop("id"), kwargs
+
+
+def _nested_target(node: Any, where: str) -> str | None:
+    """The first key under ``node`` that holds a ``_target_`` (or None)."""
+    if isinstance(node, dict):
+        if "_target_" in node:
+            return where
+        items = ((f"{where}.{k}", v) for k, v in node.items())
+    elif isinstance(node, list):
+        items = ((f"{where}[{i}]", v) for i, v in enumerate(node))
+    else:
+        return None
+    return next((found for key, v in items if (found := _nested_target(v, key)) is not None), None)
 
 
 # ---------------------------------------------------------------------------- the episodes
@@ -347,10 +399,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _play(cfg: DictConfig, run_dir: Path, checkpoint: Path | None, args: Any) -> list[Episode]:
-    from hydra.utils import instantiate
-
-    import rmsprl  # noqa: F401  (registers the env ids)
-
     deterministic = (
         True
         if args.deterministic
@@ -358,8 +406,7 @@ def _play(cfg: DictConfig, run_dir: Path, checkpoint: Path | None, args: Any) ->
         if args.stochastic
         else bool(cfg.evaluation.deterministic)
     )
-    make_env = instantiate(cfg.env)
-    env = make_env(render_mode="rgb_array") if args.video else make_env()
+    env = make_env(cfg.env, render_mode="rgb_array" if args.video else None)
     policy = load_policy(cfg, run_dir, checkpoint, env, deterministic)
     contexts = contexts_to_play(cfg, env.unwrapped.context_space, args.episodes, args.context)
     source = checkpoint.name if checkpoint is not None else run_files.POLICY_FILE

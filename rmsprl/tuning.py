@@ -604,19 +604,36 @@ class Tuner:
         )
         log.info("wrote %s and %s", self.record_dir / TRIALS_FILE, written[1])
 
-    @contextlib.contextmanager
-    def _exclusive(self) -> Iterator[None]:
-        """One sweep at a time per study: a second is refused in one line."""
-        self.record_dir.mkdir(parents=True, exist_ok=True)
-        with (self.record_dir / ".lock").open("w") as lock:
-            try:
-                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                raise TuningError(
-                    f"hydra.sweeper.study_name: study {self.name!r} is being run by another "
-                    f"sweep ({self.record_dir}); wait for it, or give another study_name"
-                ) from None
+    def _exclusive(self) -> contextlib.AbstractContextManager[None]:
+        return exclusive_study(self.sweep_dir, self.name)
+
+
+_HELD_STUDIES: set[Path] = set()
+
+
+@contextlib.contextmanager
+def exclusive_study(sweep_dir: Path, name: str) -> Iterator[None]:
+    """One sweep at a time per study: a second is refused in one line, before it opens the
+    study or writes anything. Held again by the same process, it is already held."""
+    record_dir = (Path(sweep_dir) / TUNING_DIR / name).absolute()
+    if record_dir in _HELD_STUDIES:
+        yield
+        return
+    record_dir.mkdir(parents=True, exist_ok=True)
+    with (record_dir / ".lock").open("w") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise TuningError(
+                f"hydra.sweeper.study_name: study {name!r} is being run by another "
+                f"sweep ({Path(sweep_dir) / TUNING_DIR / name}); wait for it, or give another "
+                "study_name"
+            ) from None
+        _HELD_STUDIES.add(record_dir)
+        try:
             yield
+        finally:
+            _HELD_STUDIES.discard(record_dir)
 
 
 def _seeded_draws(sampler: optuna.samplers.BaseSampler) -> Callable[[int], None]:

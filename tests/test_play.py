@@ -28,7 +28,7 @@ def two_door_run(tmp_path_factory):
 def rollout(path, episodes, deterministic=True):
     run_dir, checkpoint = play.locate(path)
     cfg = play.read_config(run_dir)
-    env = __import__("hydra.utils").utils.instantiate(cfg.env)()
+    env = play.make_env(cfg.env)
     policy = play.load_policy(cfg, run_dir, checkpoint, env, deterministic)
     contexts = play.contexts_to_play(cfg, env.unwrapped.context_space, episodes, None)
     return play.play(env, policy, contexts, cfg.case.gamma, cfg.evaluation.seed)
@@ -148,8 +148,26 @@ def test_bad_requests_get_one_line(tmp_path, two_door_run, args, message):
             lambda text: text.replace("id: rmsprl/TwoDoor-v0", "id: ${{oc.env:HOME}}"),
             "run_config.yaml holds an interpolation at env.id",
         ),
+        (
+            lambda text: text.replace(
+                "id: rmsprl/TwoDoor-v0",
+                "id: {{_target_: gymnasium.envs.registration.EnvSpec, id: Evil-v0, entry_point: "
+                "'os:system', kwargs: {{command: 'touch {tmp}/ran'}}}}",
+            ),
+            "holds an env rmsprl does not make: env.id: got {'_target_': 'gymnasium.envs",
+        ),
+        (
+            lambda text: text.replace("id: rmsprl/TwoDoor-v0", "id: CartPole-v1"),
+            "holds an env rmsprl does not make: env.id: got 'CartPole-v1'; allowed: one of",
+        ),
+        (
+            lambda text: text.replace(
+                "  action_map:", "  evil:\n    _target_: os.getcwd\n  action_map:"
+            ),
+            "env.evil: got a node with a _target_; allowed: plain values",
+        ),
     ],
-    ids=["python-tag", "interpolation"],
+    ids=["python-tag", "interpolation", "entry-point-loader", "foreign-env-id", "nested-target"],
 )
 def test_a_tampered_run_config_is_refused_in_one_line_and_runs_nothing(
     tmp_path, two_door_run, edit, message

@@ -37,6 +37,7 @@ from rmsprl.tuning import (
     Tuner,
     TuningError,
     check_study_settings,
+    exclusive_study,
     open_study,
     rung_iterations,
     search_space,
@@ -392,11 +393,19 @@ def test_a_pruned_run_grown_again_is_finished_and_its_record_removed(tmp_path):
 
 def test_one_sweep_at_a_time_per_study(tmp_path):
     runs = FakeRuns(tmp_path / "sweep")
-    first = make_tuner(tmp_path, runs, n_trials=2)
+    """Another sweep's lock (a flock on the study's ``.lock``, as its process holds it)."""
+    import fcntl
+
+    record = tmp_path / "sweep" / TUNING_DIR / "study"
+    record.mkdir(parents=True)
     refused = pytest.raises(TuningError, match="study_name: study 'study' is being run by another")
-    with first._exclusive(), refused:
+    with (record / ".lock").open("w") as lock, refused:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         make_tuner(tmp_path, runs, n_trials=2).run()
     assert runs.launched == []
+    with exclusive_study(tmp_path / "sweep", "study"):  # held here, the tuner runs within it
+        make_tuner(tmp_path, runs, n_trials=1).run()
+    assert runs.launched
 
 
 def test_a_study_made_over_another_grid_is_refused(tmp_path):
@@ -451,6 +460,26 @@ def run_sweep(sweep_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
 
 def run_tuning(sweep_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
     return run_sweep(sweep_dir, "hydra/sweeper=tpe", *TINY_TUNING, *overrides)
+
+
+def test_a_second_sweep_of_a_running_study_is_refused_in_one_line(tmp_path):
+    """The lock the first sweep holds, taken here: the second is one line and trains nothing."""
+    import fcntl
+
+    sweep_dir = tmp_path / "tuned"
+    record = sweep_dir / TUNING_DIR / "two_door_rm_sprl"
+    record.mkdir(parents=True)
+    with (record / ".lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        result = run_tuning(sweep_dir, "hydra.sweeper.n_trials=2")
+    assert result.returncode == 2, result.stderr[-3000:]
+    [printed] = result.stderr.strip().splitlines()
+    assert printed == (
+        "rmsprl: invalid config: hydra.sweeper.study_name: study 'two_door_rm_sprl' is being run "
+        f"by another sweep ({record}); wait for it, or give another study_name"
+    )
+    assert sorted(p.name for p in sweep_dir.iterdir()) == [TUNING_DIR]  # no study, no multirun
+    assert not list(sweep_dir.rglob("metrics.csv"))
 
 
 def test_a_tiny_study_through_hydra_resumes_and_its_runs_are_the_grids(tmp_path):

@@ -112,21 +112,21 @@ class TPESweeper(Sweeper):
             self.study_name, self.storage, self.metric, _teacher_metrics(first)
         )
         sweep_dir = Path(str(self.config.hydra.sweep.dir))
-        sweep_dir.mkdir(parents=True, exist_ok=True)
-        OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
-        study = tuning.open_study(self.study_name, self.storage, self.sampler, self.pruner)
-        log.info("tpe sweeper: study %r in %s", self.study_name, self.storage)
-        log.info("tpe sweeper: %s", tuning.describe(space, rungs, self.budget))
-        tuning.Tuner(
-            study=study,
-            space=space,
-            rungs=rungs,
-            budget=self.budget,
-            launch=self._launch,
-            run_dir_of=self._run_dir,
-            sweep_dir=sweep_dir,
-            criterion=Criterion(metric=self.metric),
-        ).run()
+        with tuning.exclusive_study(sweep_dir, self.study_name):
+            OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
+            study = tuning.open_study(self.study_name, self.storage, self.sampler, self.pruner)
+            log.info("tpe sweeper: study %r in %s", self.study_name, self.storage)
+            log.info("tpe sweeper: %s", tuning.describe(space, rungs, self.budget))
+            tuning.Tuner(
+                study=study,
+                space=space,
+                rungs=rungs,
+                budget=self.budget,
+                launch=self._launch,
+                run_dir_of=self._run_dir,
+                sweep_dir=sweep_dir,
+                criterion=Criterion(metric=self.metric),
+            ).run()
 
     def _job_config(self, overrides: List[str]) -> DictConfig:
         assert self.hydra_context is not None and self.config is not None
