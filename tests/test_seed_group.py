@@ -350,6 +350,15 @@ def test_a_full_disk_at_one_seeds_final_checkpoint_fails_that_seed_alone(tmp_pat
     reference = metrics_rows(dirs[1])
     launch(*command)  # seed 2 resumes from its last checkpoint; seed 1 is found finished
     assert len(metrics_rows(dirs[2])) == 6 and metrics_rows(dirs[1]) == reference
+    # Seed 2 finished alone after its group's failed final save: what the uninterrupted group
+    # gave it, bit for bit (issue 40 item 6), its rows, weights and replay buffer.
+    launch(*multirun(tmp_path / "whole", "1,2", "hydra/launcher=seed_groups"))
+    whole = seed_dirs(tmp_path / "whole")
+    assert metrics_rows(dirs[2]) == metrics_rows(whole[2])
+    assert metrics_rows(dirs[1]) == metrics_rows(whole[1])
+    for name in ("learner.zip", "replay_buffer.pkl"):
+        finals = [latest_checkpoint(d) / name for d in (dirs[2], whole[2])]
+        assert finals[0].read_bytes() == finals[1].read_bytes(), name
 
 
 def _children(pid: int) -> list[int]:
