@@ -370,6 +370,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     mode.add_argument("--stochastic", action="store_true", help="sample the policy's actions")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    logging.getLogger("OpenGL").setLevel(logging.WARNING)  # as the app: no start-up chatter
     try:
         if args.episodes < 1 or (args.context is not None and args.episodes > MAX_EPISODES):
             raise PlayError(

@@ -13,6 +13,7 @@ import importlib
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import gymnasium
@@ -666,3 +667,38 @@ def test_scripted_episode_fires_each_transition_at_its_flag(case, context, produ
         assert terminated is (rm_state == goal)
         assert info["success"] is (rm_state == goal)
         q = rm_state
+
+
+def _numbers(model) -> dict[str, Any]:
+    """Every numeric array of a MuJoCo model, and its statistics."""
+    arrays = {}
+    for name in dir(model):
+        value = getattr(model, name, None) if not name.startswith("_") else None
+        if isinstance(value, np.ndarray) and value.dtype.kind in "fiub":
+            arrays[name] = value.copy()
+    for name in ("meaninertia", "meanmass", "meansize", "extent", "center"):
+        arrays[f"stat.{name}"] = np.array(getattr(model.stat, name))
+    return arrays
+
+
+def test_half_cheetahs_model_without_settotalmass_is_the_compilers_number_for_number():
+    """Gymnasium's half_cheetah.xml sets the total mass in its compiler tag, which MuJoCo 4
+    deprecates with a warning on every env made; rmsprl compiles it without the attribute and
+    scales after: the same model, and the same steps, bit for bit."""
+    import mujoco
+    from gymnasium.envs.mujoco.half_cheetah_v5 import HalfCheetahEnv
+
+    from rmsprl.envs.mujoco_base import load_model, load_model_env
+
+    path = HalfCheetahEnv().fullpath
+    assert 'settotalmass="14"' in Path(path).read_text()
+    compiled, loaded = _numbers(mujoco.MjModel.from_xml_path(path)), _numbers(load_model(path))
+    assert compiled.keys() == loaded.keys()
+    assert [k for k in compiled if not np.array_equal(compiled[k], loaded[k])] == []
+    envs = [HalfCheetahEnv(), load_model_env(HalfCheetahEnv)()]
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(300, 6))
+    states = []
+    for env in envs:
+        env.reset(seed=3)
+        states.append(np.array([env.step(a)[0] for a in actions]))
+    assert np.array_equal(states[0], states[1])

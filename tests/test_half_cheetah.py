@@ -79,7 +79,9 @@ def test_labels_at_the_three_flags() -> None:
 def test_env_wraps_gymnasiums_half_cheetah_v5_as_specified() -> None:
     env = ContextualHalfCheetahEnv()
     inner = env.inner
-    assert type(inner) is HalfCheetahEnv
+    # Gymnasium's HalfCheetah v5, only its model compiled without the deprecated settotalmass
+    assert type(inner).__bases__ == (HalfCheetahEnv,)
+    assert [k for k, v in vars(type(inner)).items() if callable(v)] == ["_initialize_simulation"]
     assert inner._ctrl_cost_weight == CTRL_COST_WEIGHT
     assert inner._forward_reward_weight == 1.0
     assert inner._exclude_current_positions_from_observation is False

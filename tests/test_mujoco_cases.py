@@ -46,3 +46,26 @@ def test_quick_budget_of_every_teacher(compose_config, tmp_path, case, teacher):
     rows = runner.run()
     assert len(rows) == runner.iterations
     assert "eval_success" in rows[-1]
+
+
+@pytest.mark.parametrize("case", ["two_door", *sorted(CASES)])
+def test_a_quick_run_is_quiet_and_writes_nothing_outside_its_run_directory(tmp_path, case):
+    """No deprecation warning (MuJoCo's ``settotalmass`` included), no OpenGL chatter, and no
+    MUJOCO_LOG.TXT or other file in the working directory: a run writes into its own directory
+    only."""
+    import subprocess
+    import sys
+
+    cwd, run_dir = tmp_path / "cwd", tmp_path / "run"
+    cwd.mkdir()
+    done = subprocess.run(
+        [sys.executable, "-m", "rmsprl", f"case={case}", f"hydra.run.dir={run_dir}", *TINY,
+         *(SMALL_EPISODES if case in CASES else [])],
+        cwd=cwd, capture_output=True, text=True, timeout=300,
+        env={**__import__("os").environ, "PYTHONWARNINGS": "default"},
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    output = done.stdout + done.stderr
+    for noise in ("settotalmass", "DeprecationWarning", "OpenGL_accelerate", "WARNING: "):
+        assert noise not in output, output[-3000:]
+    assert sorted(p.name for p in cwd.iterdir()) == []

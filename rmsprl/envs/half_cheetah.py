@@ -6,7 +6,7 @@ import gymnasium
 import numpy as np
 from gymnasium.envs.mujoco.half_cheetah_v5 import HalfCheetahEnv
 
-from rmsprl.envs.mujoco_base import ContextualMujocoEnv
+from rmsprl.envs.mujoco_base import ContextualMujocoEnv, load_model_env
 from rmsprl.reward_machines import ContextMapping, RewardMachine, RewardMachineWrapper
 
 # Context: the x positions of flags 1, 2 and 3.
@@ -59,7 +59,7 @@ class ContextualHalfCheetahEnv(ContextualMujocoEnv):
         super().__init__(CONTEXT_LOW, CONTEXT_HIGH, render_mode)
 
     def _make_inner(self, render_mode: str | None) -> HalfCheetahEnv:
-        return HalfCheetahEnv(
+        return load_model_env(HalfCheetahEnv)(
             exclude_current_positions_from_observation=False, render_mode=render_mode
         )
 

@@ -6,6 +6,9 @@ unless it is already set.
 
 from __future__ import annotations
 
+import logging
+import re
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import gymnasium
@@ -20,6 +23,55 @@ from rmsprl.reward_machines.probe import ProbeSet
 
 if TYPE_CHECKING:
     from rmsprl.reward_machines.derive import ProbeSettings
+
+
+log = logging.getLogger("rmsprl.envs")
+
+# MuJoCo's warnings go to the log, not to stderr and a MUJOCO_LOG.TXT in the working directory.
+mujoco.set_mju_user_warning(lambda message: log.warning("MuJoCo: %s", message.strip()))
+
+_SET_TOTAL_MASS = re.compile(r'\s+settotalmass="([^"]*)"')
+
+
+def load_model(xml_path: str | Path) -> mujoco.MjModel:
+    """The model of ``xml_path`` as MuJoCo compiles it, without the compiler's deprecated
+    ``settotalmass`` attribute (Gymnasium's HalfCheetah has it).
+
+    The masses are scaled after compiling, as MuJoCo's deprecation notice says
+    (``mj_setTotalmass``, ``mj_setConst``), and the two statistics the compiler computes from the
+    scaled masses are set as it sets them (the mean body mass; the mean diagonal of the joint
+    inertia at ``qpos0``, which the constraint solver's tolerance is scaled by): every number of
+    the model equals the one compiled with the attribute (``tests/test_env_contract.py``).
+    """
+    text = Path(xml_path).read_text()
+    found = _SET_TOTAL_MASS.search(text)
+    if found is None:
+        return mujoco.MjModel.from_xml_path(str(xml_path))
+    model = mujoco.MjModel.from_xml_string(_SET_TOTAL_MASS.sub("", text))
+    mujoco.mj_setTotalmass(model, float(found.group(1)))
+    data = mujoco.MjData(model)
+    mujoco.mj_setConst(model, data)
+    mujoco.mj_forward(model, data)
+    inertia = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, inertia)
+    model.stat.meaninertia = float(np.trace(inertia)) / model.nv
+    model.stat.meanmass = float(model.body_mass[1:].sum()) / (model.nbody - 1)
+    return model
+
+
+def load_model_env(env_class: type[MujocoEnv]) -> type[MujocoEnv]:
+    """``env_class`` with its model compiled by :func:`load_model` (Gymnasium's
+    ``_initialize_simulation`` otherwise, the offscreen buffer grown as it grows it)."""
+
+    class Env(env_class):  # type: ignore[misc, valid-type]
+        def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+            model = load_model(self.fullpath)
+            model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
+            model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+            return model, mujoco.MjData(model)
+
+    Env.__name__ = Env.__qualname__ = env_class.__name__
+    return Env
 
 
 # The flags of a rendered frame: posts this tall and wide (m), flag 1, 2, 3 in these colours.

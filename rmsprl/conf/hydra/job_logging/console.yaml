@@ -13,5 +13,13 @@ handlers:
 root:
   level: INFO
   handlers: [console]
+# Libraries' start-up chatter at INFO: PyOpenGL's "No OpenGL_accelerate module loaded" (MuJoCo's
+# renderer) and JAX's "Unable to initialize backend 'tpu'" (the JAX learners); their warnings
+# still show.
+loggers:
+  OpenGL:
+    level: WARNING
+  jax._src.xla_bridge:
+    level: WARNING
 
 disable_existing_loggers: false
