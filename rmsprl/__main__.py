@@ -27,7 +27,8 @@ from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
 from rmsprl import hydra_run, targets
-from rmsprl.config_errors import first_line
+from rmsprl.cli_help import CHOICES
+from rmsprl.config_errors import first_line, unknown_key
 from rmsprl.errors import ConfigError, cause_of, full_key
 from rmsprl.jobs import RunFailed, check, exclusive, record_failure, record_refusal, run
 from rmsprl.run_files import RunPathError
@@ -43,9 +44,16 @@ def main(cfg: DictConfig) -> float:
 
 
 def _stop(err: RunFailed) -> None:
-    log.error("%s", err)
+    """End the job on ``err``: a multirun's job is recorded failed and the sweep goes on; a
+    single run's refusal (exit code 2) is the command line's one line, as every other bad
+    input's (``rmsprl: invalid config: …``), and its run error (3) a line of its log."""
     if HydraConfig.get().mode == RunMode.MULTIRUN:
+        log.error("%s", err)
         raise err  # the launcher records this job as failed and goes on with the others
+    if err.code == 2:
+        print(f"rmsprl: {err}", file=sys.stderr)
+    else:
+        log.error("%s", err)
     sys.exit(err.code)
 
 
@@ -85,10 +93,25 @@ def _composition_error(err: ConfigCompositionException) -> str | None:
     key = full_key(cause) if cause is not None else None
     if key is None:
         return None
-    line = f"{key}: {first_line(cause)}"
-    if "is not in struct" in line:  # an untyped node (case): the key can be added
-        line += f" (to add it: +{key}=<value>)"
-    return line
+    groups = [*CHOICES, "hydra/launcher", "hydra/sweeper"]
+    return f"{key}: {unknown_key(cause, groups) or first_line(cause)}"
+
+
+def _flag_clash(err: Exception) -> str | None:
+    """One line for Hydra's flags given together (``-m`` with ``--cfg``); None otherwise."""
+    if not isinstance(err, ValueError) or not str(err).startswith("Only one of --run"):
+        return None
+    given = [a for a in sys.argv[1:] if a.split("=")[0] in _MODE_FLAGS]
+    return (
+        f"{' and '.join(given) or 'the command line'}: one of --run, --multirun, --cfg, --info "
+        "and --shell-completion at a time; to see a job's config, drop -m and give one value "
+        "per setting"
+    )
+
+
+_MODE_FLAGS = frozenset(
+    {"--run", "-r", "--multirun", "-m", "--cfg", "-c", "--info", "-i", "--shell-completion", "-sc"}
+)
 
 
 def _setting_error(err: Exception) -> str | None:
@@ -129,6 +152,9 @@ def cli() -> None:
         )
         if line is not None:
             print(f"rmsprl: invalid config: {line}", file=sys.stderr)
+            sys.exit(2)
+        if (clash := _flag_clash(err)) is not None:
+            print(f"rmsprl: {clash}", file=sys.stderr)
             sys.exit(2)
         if user_setting is not None:
             raise

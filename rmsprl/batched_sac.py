@@ -77,6 +77,7 @@ import numpy as np  # noqa: E402
 from gymnasium import spaces  # noqa: E402
 
 from rmsprl.errors import ConfigError, require  # noqa: E402
+from rmsprl.extras import install_hint  # noqa: E402
 
 try:
     import flax.linen as nn
@@ -85,7 +86,7 @@ try:
     import optax
 except ImportError as err:
     raise ConfigError(
-        "_target_", f"rmsprl.batched_sac needs the sbx extra ({err}); pip install -e '.[sbx]'"
+        "_target_", f"rmsprl.batched_sac needs the sbx extra ({err}); {install_hint('sbx')}"
     ) from None
 
 xla.unrolled_threefry()

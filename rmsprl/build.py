@@ -15,9 +15,10 @@ import torch
 from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from rmsprl import schema
+from rmsprl import devices, schema
 from rmsprl.config_errors import config_section
 from rmsprl.episodes import CurriculumWrapper
+from rmsprl.hydra_run import run_labels
 from rmsprl.runner import CurriculumRunner
 from rmsprl.seed_group import OneSeedGroup, SeedGroupRunner, SeedRun
 
@@ -54,6 +55,7 @@ def build_seed_run(
         make_env(), teacher.sample, mapping.machine, gamma, on_episode_end=teacher.on_episode_end
     )
     with config_section("learner"):
+        devices.check_device(cfg.learner._target_, cfg.learner.get("device"))
         make_learner = instantiate(cfg.learner)
     with config_section("evaluation"):
         evaluator = instantiate(cfg.evaluation)(
@@ -68,6 +70,7 @@ def build_seed_run(
         evaluator=evaluator,
         output_dir=Path(output_dir),
         run_config=OmegaConf.to_container(cfg, resolve=True, enum_to_str=True),
+        labels=run_labels(cfg),
     )
     return run, make_learner, make_runner
 
@@ -122,4 +125,5 @@ def build_runner(cfg: DictConfig, output_dir: str | Path) -> CurriculumRunner | 
             evaluator=run.evaluator,
             output_dir=output_dir,
             run_config=run.run_config,
+            labels=run.labels,
         )

@@ -108,10 +108,23 @@ class LoggerScalars:
 HPARAM_METRICS = ("eval_success", "eval_return", "train_return", "kl_to_target")
 
 
-def write_hparams(logger: Logger, run_config: dict[str, Any], rows: Sequence[dict]) -> None:
-    """The run's hyperparameters (every scalar of its config, flattened: ``teacher.zeta``, lists
-    as text) and its final numbers as a TensorBoard hparams entry, so that the runs of a sweep
-    compare in TensorBoard's HPARAMS view (``tensorboard --logdir multirun/<sweep>``)."""
+# The parts of a run's config that are its own: what was instantiated for it. ``case`` holds
+# every method's and budget's numbers (the run's own reach these groups resolved), ``protocol``
+# the choices the teacher's values resolve.
+OWN_GROUPS = ("teacher", "learner", "runner", "env", "evaluation", "mapping", "seed")
+_HYDRA_KEYS = ("_target_", "_partial_", "_convert_", "_recursive_", "_args_")
+
+
+def write_hparams(
+    logger: Logger,
+    run_config: dict[str, Any],
+    rows: Sequence[dict],
+    labels: dict[str, str] | None = None,
+) -> None:
+    """The run's labels (method, case, budget, protocol), its own hyperparameters (every
+    scalar of the groups it instantiated, flattened: ``teacher.zeta``, lists as text) and its
+    final numbers as a TensorBoard hparams entry, so that the runs of a sweep compare, and
+    filter by method, in TensorBoard's HPARAMS view (``tensorboard --logdir multirun/<sweep>``)."""
     final: dict[str, float] = {}
     for row in reversed(rows):  # each metric's last finite value
         for name in HPARAM_METRICS:
@@ -120,7 +133,11 @@ def write_hparams(logger: Logger, run_config: dict[str, Any], rows: Sequence[dic
                 final[name] = float(value)
     if not final:
         return
-    hparams = {k: v for k, v in _flat_scalars(run_config).items() if not k.endswith("_target_")}
+    own = {group: run_config[group] for group in OWN_GROUPS if group in run_config}
+    hparams: dict[str, bool | str | float] = dict(labels or {})
+    hparams.update(
+        (k, v) for k, v in _flat_scalars(own).items() if k.rsplit(".", 1)[-1] not in _HYDRA_KEYS
+    )
     logger.record(
         "hparams",
         HParam(hparams, {f"curriculum/{k}": v for k, v in final.items()}),
@@ -169,10 +186,49 @@ class IterationLog:
             f"mean ({mean}) std ({std})",
         ]
         if "kl_to_target" in row:  # teachers without a target distribution have no KL
-            parts.append(f"KL→target {row['kl_to_target']:.3g}")
+            parts.append(f"KL→target {_kl(row['kl_to_target'])}")
         parts.append(f"train return {row['train_return']:.3g} ({row['n_episodes']} ep)")
         if "alpha" in row:
             parts.append(self._alpha(row) + ("" if row.get("update_ok") else " (update failed)"))
         if "eval_success" in row:
             parts.append(f"eval success {row['eval_success']:.2f} return {row['eval_return']:.3g}")
         return " | ".join(parts)
+
+
+def _kl(kl: float) -> str:
+    """The KL to the target as a reader takes it: 0 once the curriculum sits on the target (the
+    optimiser's 1e-12s are rounding, not distance)."""
+    return "0" if kl < ON_TARGET_KL else f"{kl:.3g}"
+
+
+def _plural(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
+def run_summary(rows: Sequence[dict[str, Any]], output_dir: Any, context_dim: int) -> str:
+    """The paragraph a finished run ends with: what moved, how it did, where its files are and
+    what to try next."""
+    first, last = rows[0], rows[-1]
+
+    def mean(row: dict[str, Any]) -> str:
+        return "(" + ", ".join(f"{row[f'teacher_mean_{i}']:.2f}" for i in range(context_dim)) + ")"
+
+    moved = f"the context distribution's mean went from {mean(first)} to {mean(last)}"
+    if "kl_to_target" in last:
+        kl = (_kl(first["kl_to_target"]), _kl(last["kl_to_target"]))
+        moved += f", its KL to the target from {kl[0]} to {kl[1]}"
+    finals = ""
+    if math.isfinite(last.get("eval_success", math.nan)):
+        finals = (
+            f"; the final evaluation: success {last['eval_success']:.0%}, discounted return "
+            f"{last['eval_return']:.3g}"
+        )
+    return (
+        f"Finished: {_plural(int(last['iteration']), 'iteration')}, "
+        f"{_plural(int(last['env_steps']), 'env step')}; {moved}{finals}. "
+        f"Files in {output_dir}: metrics.csv (a row per iteration), policy.zip, teacher.json, "
+        "tensorboard/, rmsprl.log. Next: "
+        f"`rmsprl-play {output_dir} --episodes 5 --video play.gif` to watch it, "
+        f"`tensorboard --logdir {output_dir}/tensorboard` for the curves, `budget=paper` for "
+        "the paper's budget (docs/figures.md: every table and figure)."
+    )

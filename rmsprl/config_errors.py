@@ -4,12 +4,13 @@ user wrote it: what the entry point reports when a config cannot be built."""
 from __future__ import annotations
 
 import contextlib
+import difflib
 import re
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 
 from hydra.errors import HydraException, InstantiationException
 from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import OmegaConfBaseException
+from omegaconf.errors import ConfigAttributeError, ConfigKeyError, OmegaConfBaseException
 
 from rmsprl.errors import ConfigError, full_key
 
@@ -31,7 +32,37 @@ def config_section(name: str) -> Iterator[None]:
             raise cause.within(where) from None
         raise ConfigError(where, str(err).splitlines()[0]) from None
     except (HydraException, OmegaConfBaseException) as err:
-        raise ConfigError(full_key(err) or name, first_line(err)) from None
+        raise ConfigError(full_key(err) or name, unknown_key(err) or first_line(err)) from None
+
+
+def unknown_key(err: Exception, groups: Iterable[str] = (), within: str = "") -> str | None:
+    """What is wrong with a key the config lacks (``teacher.epsilonn``, ``techer``), in the
+    user's terms: the closest key or config group (``groups``, at the top level) as a
+    did-you-mean, else the keys allowed there; None for other errors. ``within``: the group
+    of a node checked on its own (the schema's), which OmegaConf's key does not name.
+
+    OmegaConf names the schema class (``not in 'SelfPacedTeacherConfig'``) or says "not in
+    struct", and Hydra suggests ``+key=<value>``, which adds the typo instead of fixing it.
+    """
+    if not isinstance(err, ConfigAttributeError | ConfigKeyError) or "not in" not in str(err):
+        return None
+    parent, key = err.parent_node, err.key
+    if parent is None or not isinstance(key, str) or not isinstance(parent, DictConfig):
+        return None
+    path = str(err.full_key or key)
+    if within and not path.startswith(f"{within}."):
+        path = f"{within}.{path}"
+    prefix = path[: -len(key)].rstrip(".") if path.endswith(key) else ""
+    known = sorted(k for k in parent if isinstance(k, str) and not k.startswith("_"))
+    choices = sorted({*known, *groups}) if not prefix else known
+    close = difflib.get_close_matches(key, choices, n=1, cutoff=0.6)
+    missing = f"{prefix} has no key {key!r}" if prefix else f"no config group or key {key!r}"
+    if close:
+        return f"{missing}; did you mean {f'{prefix}.{close[0]}' if prefix else close[0]}?"
+    allowed = f"allowed: {', '.join(choices)}" if choices else "it takes no keys"
+    if OmegaConf.get_type(parent) is dict and prefix:  # an untyped node: a key can be added
+        allowed += f"; or add a key: +{path}=<value>"
+    return f"{missing}; {allowed}"
 
 
 def first_line(err: Exception) -> str:

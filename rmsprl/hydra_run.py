@@ -53,3 +53,20 @@ def log_file(output_dir: Path, seed: int | None = None) -> Iterator[None]:
     finally:
         root.removeHandler(handler)
         handler.close()
+
+
+# A run's choices as its reports and trackers name them: label → Hydra's config group.
+LABEL_GROUPS = {"method": "teacher", "case": "case", "budget": "budget", "protocol": "protocol"}
+
+
+def run_labels(cfg: DictConfig) -> dict[str, str]:
+    """``method``, ``case``, ``budget`` and ``protocol`` of the run: Hydra's choices where Hydra
+    composed the config; else what the config itself says (its case's and protocol's names)."""
+    if HydraConfig.initialized():
+        choices = HydraConfig.get().runtime.choices
+        return {label: str(choices[g]) for label, g in LABEL_GROUPS.items() if choices.get(g)}
+    named = {
+        "case": OmegaConf.select(cfg, "case.name"),
+        "protocol": cfg.get("protocol", {}).get("name"),
+    }
+    return {label: str(value) for label, value in named.items() if value is not None}

@@ -38,6 +38,8 @@ from omegaconf import DictConfig, OmegaConf
 from rmsprl import atomic, cli_help, hydra_run, run_directory, run_files, schema
 from rmsprl.checkpoint import CheckpointError
 from rmsprl.config_errors import field_as_written
+from rmsprl.devices import describe as describe_device
+from rmsprl.devices import package_version
 from rmsprl.errors import ConfigError, RunError
 from rmsprl.provenance import git_commit
 from rmsprl.run_directory import FINISHED, StartPlan
@@ -124,7 +126,10 @@ def record_start(cfg: DictConfig, output_dir: Path, plan: StartPlan) -> None:
         hydra_run.write_metadata(output_dir, cfg)
         if not (output_dir / PROVENANCE_FILE).exists():
             # The code that started the run, for the reports made from it (rmsprl.analysis).
-            provenance = json.dumps({"commit": git_commit()}) + "\n"
+            provenance = json.dumps(
+                {"commit": git_commit(), "version": package_version(), "device": _device(cfg)}
+            )
+            provenance += "\n"
             atomic.write_text(output_dir / PROVENANCE_FILE, provenance)
 
 
@@ -153,16 +158,26 @@ def stopped(err: RunError) -> RunFailed:
 def log_start(cfg: DictConfig, output_dir: Path, iterations: int, n_step: int) -> None:
     choices = HydraConfig.get().runtime.choices
     log.info(
-        "case %s | teacher %s | %s MDP | seed %s | %d iterations x %d steps -> %s",
+        "case %s | teacher %s | %s MDP | seed %s | %d iteration%s x %d step%s | device %s | "
+        "rmsprl %s -> %s",
         choices.get("case"),
         choices.get("teacher"),
         "product" if cfg.env.get("product") else "plain",
         cfg.seed,
         iterations,
+        "" if iterations == 1 else "s",
         n_step,
+        "" if n_step == 1 else "s",
+        _device(cfg),
+        package_version(),
         output_dir,
         extra={"seed": cfg.seed},
     )
+
+
+def _device(cfg: DictConfig) -> str:
+    """The learner's device in words (a checked config's: torch and JAX are imported)."""
+    return describe_device(cfg.learner._target_, cfg.learner.get("device"))
 
 
 def final_return(rows: list[dict[str, Any]]) -> float:

@@ -14,6 +14,7 @@ discounted return are printed; ``--video`` writes the frames (GIF with Pillow, M
 from __future__ import annotations
 
 import argparse
+import importlib
 import logging
 import math
 import os
@@ -29,6 +30,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from rmsprl import run_files
 from rmsprl.errors import ConfigError
+from rmsprl.extras import install_hint
 
 log = logging.getLogger("rmsprl.play")
 # The most episodes one call plays on a given context (the contexts are held in memory).
@@ -257,9 +259,13 @@ def play(
     contexts: np.ndarray,
     gamma: float,
     first_seed: int,
-    on_frame: Callable[[np.ndarray, int, np.ndarray], None] | None = None,
+    on_frame: Callable[[Callable[[], np.ndarray], int, np.ndarray], None] | None = None,
 ) -> list[Episode]:
-    """One episode per context, reset with seed ``first_seed + i`` (the evaluation's)."""
+    """One episode per context, reset with seed ``first_seed + i`` (the evaluation's).
+
+    ``on_frame`` is given, at each frame, the env's ``render`` (to call for the frames it keeps),
+    the episode's index and its context.
+    """
     played = []
     for i, context in enumerate(contexts):
         obs, _ = env.reset(seed=first_seed + i, options={"context": context})
@@ -267,19 +273,47 @@ def play(
         done = False
         while not done:
             if on_frame is not None:
-                on_frame(env.render(), i, context)
+                on_frame(env.render, i, context)
             obs, reward, terminated, truncated, info = env.step(policy(obs))
             total += discount * float(reward)
             discount *= gamma
             steps += 1
             done = terminated or truncated
         if on_frame is not None:
-            on_frame(env.render(), i, context)
+            on_frame(env.render, i, context)
         played.append(Episode(context, bool(info.get("success")), total, steps))
     return played
 
 
 # ------------------------------------------------------------------------------- the video
+
+
+# What MuJoCo's off-screen rendering needs, by MUJOCO_GL: the module and the Debian packages.
+GL_BACKENDS = {
+    "egl": ("mujoco.egl", "libegl1 libegl-mesa0 libgl1-mesa-dri"),
+    "osmesa": ("mujoco.osmesa", "libosmesa6"),
+    "glfw": ("mujoco.glfw", "libglfw3 (and a display)"),
+}
+
+
+def check_offscreen_rendering() -> None:
+    """Refuse ``--video`` of a MuJoCo env in one line, before any episode, where MuJoCo cannot
+    open an off-screen GL context (no EGL library, say), instead of the ~70-line traceback
+    Gymnasium's viewer ends in."""
+    backend = os.environ.get("MUJOCO_GL", "egl").lower()
+    if backend not in GL_BACKENDS:
+        raise PlayError(f"MUJOCO_GL: got {backend!r}; allowed: {', '.join(GL_BACKENDS)}")
+    module, packages = GL_BACKENDS[backend]
+    try:
+        context = importlib.import_module(module).GLContext(64, 64)
+        context.make_current()
+        context.free()
+    except Exception as err:  # the GL libraries' errors: ImportError, RuntimeError, OSError, …
+        reason = (str(err).splitlines() or [type(err).__name__])[0]
+        raise PlayError(
+            f"--video: MuJoCo cannot render off screen with MUJOCO_GL={backend} ({reason}); "
+            f"install {packages} (Debian), or try MUJOCO_GL=osmesa with libosmesa6"
+        ) from None
 
 
 class VideoWriter:
@@ -310,17 +344,18 @@ class VideoWriter:
                 import imageio_ffmpeg  # noqa: F401
             except ImportError:
                 raise PlayError(
-                    "--video: an .mp4 needs the video extra (pip install 'rmsprl[video]'); "
+                    f"--video: an .mp4 needs the video extra ({install_hint('video')}); "
                     "a .gif needs nothing more"
                 ) from None
 
-    def add(self, frame: np.ndarray, episode: int, context: np.ndarray) -> None:
+    def add(self, render: Callable[[], np.ndarray], episode: int, context: np.ndarray) -> None:
+        """Keep every ``every``-th frame; only those are rendered."""
         self._count += 1
         if (self._count - 1) % self.every:
             return
         from PIL import Image, ImageDraw
 
-        image = Image.fromarray(np.ascontiguousarray(frame))
+        image = Image.fromarray(np.ascontiguousarray(render()))
         caption = f"episode {episode + 1}  context ({', '.join(f'{c:.2f}' for c in context)})"
         ImageDraw.Draw(image).text((6, 4), caption, fill=(255, 255, 255), stroke_width=2,
                                    stroke_fill=(0, 0, 0))  # fmt: skip
@@ -407,7 +442,11 @@ def _play(cfg: DictConfig, run_dir: Path, checkpoint: Path | None, args: Any) ->
         if args.stochastic
         else bool(cfg.evaluation.deterministic)
     )
+    from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
+
     env = make_env(cfg.env, render_mode="rgb_array" if args.video else None)
+    if args.video and isinstance(getattr(env.unwrapped, "inner", None), MujocoEnv):
+        check_offscreen_rendering()
     policy = load_policy(cfg, run_dir, checkpoint, env, deterministic)
     contexts = contexts_to_play(cfg, env.unwrapped.context_space, args.episodes, args.context)
     source = checkpoint.name if checkpoint is not None else run_files.POLICY_FILE

@@ -34,6 +34,7 @@ from rmsprl.callbacks import (
     LoggerScalars,
     ProgressBarCallback,
     RowWriter,
+    run_summary,
     write_hparams,
 )
 from rmsprl.checkpoint import Checkpoint, latest_checkpoint, write_checkpoint
@@ -113,6 +114,7 @@ class CurriculumRunner:
         eval_every: int,
         keep_checkpoints: int = 2,
         progress_bar: bool = True,
+        labels: dict[str, str] | None = None,
     ) -> None:
         check_schedule(n_step, iterations, eval_every, keep_checkpoints)
         self.learner = learner
@@ -121,6 +123,7 @@ class CurriculumRunner:
         self.evaluator = evaluator
         self.output_dir = Path(output_dir)
         self.run_config = run_config
+        self.labels = dict(labels or {})  # method, case, budget, protocol: the run's choices
         self.n_step = n_step
         self.iterations = iterations
         self.eval_every = eval_every
@@ -209,9 +212,9 @@ class CurriculumRunner:
                 reset_num_timesteps=self.learner.num_timesteps == 0,
             )
             self._write_final_results(metrics)
-            write_hparams(logger, self.run_config, self.curriculum.rows)
+            write_hparams(logger, self.run_config, self.curriculum.rows, self.labels)
         self.evaluator.close()
-        log.info("results in %s", self.output_dir)
+        log.info("%s", run_summary(self.curriculum.rows, self.output_dir, self.teacher.context_dim))
         return self.curriculum.rows
 
     def _write_final_results(self, metrics: MetricsWriter) -> None:

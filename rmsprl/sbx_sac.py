@@ -37,6 +37,7 @@ xla.one_thread(__name__)
 import numpy as np  # noqa: E402
 
 from rmsprl.errors import ConfigError  # noqa: E402
+from rmsprl.extras import install_hint  # noqa: E402
 
 
 class MissingExtraError(ConfigError, ImportError):
@@ -50,7 +51,7 @@ try:
     from sbx.sac.policies import SACPolicy
 except ImportError as err:
     raise MissingExtraError(
-        "_target_", f"rmsprl.sbx_sac needs the sbx extra ({err}); pip install -e '.[sbx]'"
+        "_target_", f"rmsprl.sbx_sac needs the sbx extra ({err}); {install_hint('sbx')}"
     ) from None
 
 

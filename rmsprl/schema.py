@@ -32,7 +32,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from rmsprl import CONF_DIR, limits, targets
+from rmsprl import CONF_DIR, extras, limits, targets
 from rmsprl.choices import (
     AlphaOffset,
     AlphaPerformance,
@@ -41,7 +41,7 @@ from rmsprl.choices import (
     WarmupEpisodes,
     WeightDensity,
 )
-from rmsprl.config_errors import config_section, first_line
+from rmsprl.config_errors import config_section, first_line, unknown_key
 from rmsprl.errors import ConfigError, full_key
 
 
@@ -578,6 +578,9 @@ def check(cfg: DictConfig) -> None:
 
 def validate(cfg: DictConfig) -> None:
     """Check the types, keys and ranges of every group with a schema; raise one ConfigError."""
+    learner_target = OmegaConf.select(cfg, "learner._target_")
+    if isinstance(learner_target, str):
+        extras.check_target("learner._target_", learner_target)
     for name in ("seed", "torch_threads"):
         value = cfg.get(name)
         if not isinstance(value, int) or isinstance(value, bool):
@@ -602,7 +605,7 @@ def validate(cfg: DictConfig) -> None:
         except OmegaConfBaseException as err:
             key = full_key(err)
             where = f"{group}.{key}" if key and not key.startswith(f"{group}.") else key or group
-            raise ConfigError(where, first_line(err)) from None
+            raise ConfigError(where, unknown_key(err, within=group) or first_line(err)) from None
         _check_finite(group, values)
         for item in dataclasses.fields(schema):
             if "bound" in item.metadata:

@@ -45,7 +45,7 @@ from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
 from rmsprl import atomic, run_files
-from rmsprl.callbacks import IterationLog, LoggerScalars, RowWriter, write_hparams
+from rmsprl.callbacks import IterationLog, LoggerScalars, RowWriter, run_summary, write_hparams
 from rmsprl.checkpoint import (
     Checkpoint,
     checkpoint_root,
@@ -79,6 +79,8 @@ class SeedRun:
     output_dir: Path
     run_config: dict[str, Any]
     writers: list[RowWriter] = field(default_factory=list)
+    labels: dict[str, str] = field(default_factory=dict)
+    """method, case, budget, protocol: the run's choices (:func:`rmsprl.hydra_run.run_labels`)"""
 
     def __post_init__(self) -> None:
         self.output_dir = Path(self.output_dir)
@@ -291,7 +293,9 @@ class SeedGroupRunner:
                 self._write_final_results(m)
         for r in runs:
             r.evaluator.close()
-            log.info("results in %s", r.output_dir, extra={"seed": r.seed})
+        for r, m in zip(runs, members, strict=True):
+            summary = run_summary(m.curriculum.rows, r.output_dir, r.teacher.context_dim)
+            log.info("%s", summary, extra={"seed": r.seed})
         return {i: m.curriculum.rows for (i, _), m in zip(starts, members, strict=True)}
 
     @staticmethod
@@ -387,7 +391,7 @@ class SeedGroupRunner:
         self._checkpoint(m, keep=1)
         with atomic.writing(out / run_files.MARKER_FILE):
             run_files.write_marker(out, self.iterations, m.run.run_config)
-        write_hparams(m.logger, m.run.run_config, m.curriculum.rows)
+        write_hparams(m.logger, m.run.run_config, m.curriculum.rows, m.run.labels)
 
     @contextlib.contextmanager
     def _write_errors_of(self, members: list[_Member]) -> Iterator[None]:

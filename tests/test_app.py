@@ -148,8 +148,16 @@ def comparable(rows: list[dict]) -> list[dict]:
         ("seed=abc", "seed: must be an integer"),
         ("case.initial.mean=[9.0,0.0]", "case.initial.mean: [9.0, 0.0] lies outside"),
         ("teacher.epsilon=abc", "teacher.epsilon: Value 'abc' of type 'str' could not be"),
-        ("+teacher.epsilonn=0.1", "teacher.epsilonn: Key 'epsilonn' not in"),
-        ("teacher.epsilonn=0.1", "teacher.epsilonn: Key 'epsilonn' not in"),
+        ("+teacher.epsilonn=0.1", "teacher.epsilonn: teacher has no key 'epsilonn'; did you"),
+        ("teacher.epsilonn=0.1", "teacher.epsilonn: teacher has no key 'epsilonn'; did you"),
+        ("techer=spdl", "techer: no config group or key 'techer'; did you mean teacher?"),
+        ("runner.iteratons=3", "runner.iteratons: runner has no key 'iteratons'; did you mean"),
+        (
+            "case.sac.learning_rat=0.1",
+            "case.sac.learning_rat: case.sac has no key 'learning_rat'; did you mean "
+            "case.sac.learning_rate?",
+        ),
+        ("teacher.qqq=1", "teacher.qqq: teacher has no key 'qqq'; allowed: alpha_discount,"),
         ("case.self_paced.epsilon=abc", "case.self_paced.epsilon: Value 'abc' of type 'str'"),
         ("case.target.mean=[a,0.0]", "case.target.mean[0]: Value 'a' of type 'str'"),
         ("learner.batch_size=big", "learner.batch_size: Value 'big' of type 'str' could not"),
@@ -168,12 +176,14 @@ def comparable(rows: list[dict]) -> list[dict]:
     ],
 )
 def test_bad_values_stop_with_one_line(tmp_path, override, expected):
+    """One format for every bad value, found while composing or while checking: one line on
+    stderr, ``rmsprl: invalid config: <field as written>: …``, no schema class named."""
     result = run_app(override, run_dir=tmp_path / "run")
     assert result.returncode == 2, result.stderr
-    output = result.stdout + result.stderr
-    assert expected in output
-    assert "Traceback" not in output
-    assert [line for line in output.splitlines() if "invalid config" in line] != []
+    [line] = result.stderr.strip().splitlines()
+    assert line.startswith(f"rmsprl: invalid config: {expected}"), line
+    assert "Config'" not in line and "Traceback" not in result.stdout
+    assert "invalid config" not in result.stdout
     assert not (tmp_path / "run" / "metrics.csv").exists()
 
 
@@ -346,6 +356,43 @@ def test_a_bad_value_is_refused_before_the_heavy_imports(tmp_path, overrides):
     assert "imported: []" in result.stdout, output
 
 
+@pytest.mark.parametrize(
+    ("learner", "target"),
+    [("sbx_sac", "rmsprl.sbx_sac.SAC"), ("batched_sac", "rmsprl.batched_sac.from_policy_kwargs")],
+)
+def test_a_learner_without_its_extra_is_refused_with_the_install_command(tmp_path, learner, target):
+    """JAX and sbx made unimportable: one line naming the extra and the command that fits this
+    checkout, before any heavy import."""
+    script = (
+        "import atexit, sys\n"
+        "sys.modules.update(dict.fromkeys(['jax', 'sbx', 'flax', 'optax']))  # not installed\n"
+        f"heavy = {HEAVY_MODULES!r}\n"
+        "atexit.register(lambda: print('imported:', [m for m in heavy if sys.modules.get(m)]))\n"
+        f"sys.argv = ['rmsprl', 'hydra.run.dir={tmp_path / 'run'}', 'learner={learner}']\n"
+        "from rmsprl.__main__ import cli\n"
+        "cli()\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=120
+    )
+    assert result.returncode == 2, result.stdout + result.stderr
+    [line] = result.stderr.strip().splitlines()
+    assert line.startswith(f"rmsprl: invalid config: learner._target_: {target} needs the sbx ")
+    assert line.endswith(
+        f"install it: make install EXTRAS=dev,sbx (or pip install -e '.[sbx]') in {REPO}"
+    )
+    assert "imported: []" in result.stdout
+    assert not (tmp_path / "run" / "metrics.csv").exists()
+
+
+def test_the_install_command_of_a_wheel_is_pip_from_the_index(tmp_path):
+    from rmsprl.extras import install_hint
+
+    installed = tmp_path / "site-packages" / "rmsprl"
+    installed.mkdir(parents=True)
+    assert install_hint("sbx", installed) == "pip install 'rmsprl[sbx]'"
+
+
 def hparams_of(run_dir: Path) -> tuple[dict, list[str]]:
     """The hparams entry of a run's TensorBoard events: its hyperparameters and metric tags."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
@@ -377,3 +424,52 @@ def test_a_finished_run_writes_its_hyperparameters_and_final_numbers_to_tensorbo
     assert values["runner.n_step"] == 200 and values["env.product"] == 1  # a bool, as a number
     assert values["learner.policy_kwargs.net_arch"] == "[64, 64]"
     assert "curriculum/eval_success" in metrics and "curriculum/eval_return" in metrics
+    # The run's own values and its choices only (TensorBoard filters by method); not the other
+    # methods' and budgets' numbers the case holds, nor Hydra's keys.
+    labels = {"method": "rm_sprl", "case": "two_door", "budget": "quick", "protocol": "published"}
+    assert {k: values[k] for k in labels} == labels
+    assert {k.split(".")[0] for k in values} - set(labels) <= {
+        "teacher", "learner", "runner", "env", "evaluation", "mapping", "seed"
+    }  # fmt: skip
+    assert not [k for k in values if k.rsplit(".", 1)[-1].startswith("_")]
+
+
+@pytest.mark.parametrize(
+    ("learner", "message"),
+    [
+        ("sac", "learner.device: got 'cuda'; this machine has no CUDA device torch can use"),
+        ("sbx_sac", "learner.device: got 'cuda'; rmsprl.sbx_sac.SAC computes on JAX's platform"),
+    ],
+)
+def test_a_device_the_learner_cannot_use_is_refused_in_one_line(tmp_path, learner, message):
+    """SB3 would fall back to the CPU without a word, the JAX learner ignore the setting."""
+    import torch
+
+    if learner == "sbx_sac":
+        jax = pytest.importorskip("jax")
+        usable = jax.default_backend() == "gpu"
+    else:
+        usable = torch.cuda.is_available()
+    result = run_app(*TINY, f"learner={learner}", "learner.device=cuda", run_dir=tmp_path / "r")
+    if usable:  # a machine with the device: the run computes there and says so
+        assert result.returncode == 0, result.stderr
+        provenance = json.loads((tmp_path / "r" / "provenance.json").read_text())
+        assert "cuda" in provenance["device"] or "gpu" in provenance["device"]
+        return
+    assert result.returncode == 2, result.stderr
+    [line] = result.stderr.strip().splitlines()
+    assert line.startswith(f"rmsprl: invalid config: {message}"), line
+    assert line.endswith("allowed: cpu, auto")
+    assert not (tmp_path / "r" / "metrics.csv").exists()
+
+
+def test_the_log_and_provenance_name_the_device_and_the_version(tmp_path):
+    import importlib.metadata
+
+    run_dir = tmp_path / "run"
+    result = run_app(*TINY, "runner.iterations=1", run_dir=run_dir)
+    assert result.returncode == 0, result.stderr
+    version = importlib.metadata.version("rmsprl")
+    provenance = json.loads((run_dir / "provenance.json").read_text())
+    assert provenance["device"] == "cpu" and provenance["version"] == version
+    assert f"1 iteration x 200 steps | device cpu | rmsprl {version} ->" in result.stdout

@@ -184,3 +184,46 @@ def test_a_tampered_run_config_is_refused_in_one_line_and_runs_nothing(
     [line] = result.stderr.strip().splitlines()
     assert line.startswith(f"rmsprl-play: run dir: {config} ") and message in line
     assert not (tmp_path / "ran").exists()
+
+
+def test_only_the_frames_kept_are_rendered(tmp_path, two_door_run):
+    """--frame-every 3: a third of the frames, and only those rendered (a HalfCheetah frame
+    costs about as much as 20 steps)."""
+    run_dir, checkpoint = play.locate(two_door_run)
+    cfg = play.read_config(run_dir)
+    env = play.make_env(cfg.env, render_mode="rgb_array")
+    rendered = []
+    render = env.render
+    env.render = lambda: rendered.append(1) or render()
+    policy = play.load_policy(cfg, run_dir, checkpoint, env, True)
+    contexts = play.contexts_to_play(cfg, env.unwrapped.context_space, 2, None)
+    video = play.VideoWriter(tmp_path / "x.gif", fps=10, every=3)
+    episodes = play.play(env, policy, contexts, cfg.case.gamma, cfg.evaluation.seed, video.add)
+    frames = sum(e.steps + 1 for e in episodes)  # each episode's first frame and one per step
+    assert len(video.frames) == len(rendered) == -(-frames // 3)
+
+
+def test_a_mujoco_video_without_off_screen_gl_is_one_line_naming_the_packages(tmp_path):
+    """EGL's library made unimportable (as on a machine without libegl1): one line naming
+    MUJOCO_GL and the Debian packages, before any episode; no video."""
+    import os
+
+    run_dir = tmp_path / "run"
+    result = run_app(*EVALUATED, "case=swimmer", "env.max_episode_steps=20", run_dir=run_dir)
+    assert result.returncode == 0, result.stderr
+    hide = tmp_path / "no_egl"
+    hide.mkdir()
+    (hide / "sitecustomize.py").write_text("import sys\nsys.modules['OpenGL.EGL'] = None\n")
+    done = subprocess.run(
+        [sys.executable, "-m", "rmsprl.play", str(run_dir), "--video", str(tmp_path / "x.gif")],
+        cwd=REPO, capture_output=True, text=True, timeout=300,
+        env={**os.environ, "PYTHONPATH": str(hide), "MUJOCO_GL": "egl"},
+    )  # fmt: skip
+    assert done.returncode == 2, done.stdout + done.stderr
+    [line] = done.stderr.strip().splitlines()
+    assert line.startswith(
+        "rmsprl-play: --video: MuJoCo cannot render off screen with MUJOCO_GL=egl"
+    )
+    assert "install libegl1 libegl-mesa0 libgl1-mesa-dri (Debian)" in line
+    assert "episode 1" not in done.stdout + done.stderr
+    assert not (tmp_path / "x.gif").exists()

@@ -279,7 +279,7 @@ def test_a_run_finished_before_markers_existed_is_recognised_and_marked(tmp_path
     assert run_status(run_dir, read_metrics(run_dir / "metrics.csv"))[0] == FAILED
     result = app(run_dir)
     assert result.returncode == 2
-    assert "policy.zip: not a readable zip archive" in result.stdout
+    assert "policy.zip: not a readable zip archive" in result.stderr
 
 
 # --- A refused start leaves the directory exactly as it was -------------------------------
@@ -315,7 +315,7 @@ def test_another_config_is_refused_when_run_config_yaml_is_gone(
     before = snapshot(run_dir)
     result = app(run_dir, "teacher.epsilon=0.1")
     assert result.returncode == 2, result.stderr[-2000:]
-    [line] = [line for line in result.stdout.splitlines() if "invalid config" in line]
+    [line] = [line for line in result.stderr.splitlines() if "invalid config" in line]
     assert "teacher.epsilon: 0.05 there, 0.1 here" in line
     source = (
         "finished.json" if which == "finished" else "checkpoints/iteration_000002/manifest.json"

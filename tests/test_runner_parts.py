@@ -112,3 +112,26 @@ def test_the_iteration_log_says_on_target_instead_of_an_unbounded_alpha():
     assert "α n/a (on the target)" in on_target and "e+07" not in on_target
     assert "α 0.0123" in log.line(_row(kl_to_target=2.5, alpha=0.0123))
     assert "α 0.5 (update failed)" in log.line(_row(kl_to_target=2.5, alpha=0.5, update_ok=0.0))
+
+
+def test_the_iteration_log_shows_a_kl_on_the_target_as_0():
+    log = IterationLog(context_dim=1, iterations=10)
+    assert "KL→target 0 |" in log.line(_row(kl_to_target=5.92e-12, alpha=1.0))
+    assert "KL→target 2.5 |" in log.line(_row(kl_to_target=2.5, alpha=1.0))
+
+
+def test_a_finished_run_ends_with_a_summary_of_what_moved_and_what_to_do_next():
+    from rmsprl.callbacks import run_summary
+
+    first = _row(iteration=1, env_steps=100, teacher_mean_0=0.5, kl_to_target=4.64)
+    last = _row(iteration=1, env_steps=1, teacher_mean_0=2.0, kl_to_target=3e-12,
+                eval_success=0.75, eval_return=0.123)  # fmt: skip
+    text = run_summary([first, last], "out/run", context_dim=1)
+    assert text.startswith("Finished: 1 iteration, 1 env step; the context distribution's mean ")
+    assert "from (0.50) to (2.00), its KL to the target from 4.64 to 0" in text
+    assert "the final evaluation: success 75%, discounted return 0.123" in text
+    assert "Files in out/run:" in text and "`rmsprl-play out/run --episodes 5" in text
+    many = run_summary([first, _row(iteration=3, env_steps=300)], "r", context_dim=1)
+    assert many.startswith("Finished: 3 iterations, 300 env steps;")
+    assert "final evaluation" not in many and "KL" not in many  # no eval, no target
+    assert "\n" not in text

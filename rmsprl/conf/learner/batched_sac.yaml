@@ -2,7 +2,7 @@
 # SB3's SAC for many seeds at once: a multirun's seeds trained in lockstep in one process (JAX).
 # One process per group of seeds that differ only in `seed` (rmsprl/seed_group.py; a single run is a group of one): each seed is SB3's SAC with
 # the case's settings (conf/learner_base/sac.yaml), the learner rmsprl/batched_sac.py, JAX
-# (`make install EXTRAS=dev,sbx`). docs/batched_sac.md says what it changes and what it keeps.
+# (the sbx extra). docs/batched_sac.md says what it changes and what it keeps.
 defaults:
   - /schema/learner/batched_sac@learner
   - /learner_base/sac@learner

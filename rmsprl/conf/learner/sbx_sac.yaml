@@ -1,4 +1,4 @@
-# SAC from sbx-rl, SB3's JAX port (`make install EXTRAS=dev,sbx`), with the case's settings.
+# SAC from sbx-rl, SB3's JAX port, with the case's settings (the sbx extra: pip install 'rmsprl[sbx]', or make install EXTRAS=dev,sbx in a checkout).
 # As learner=sac (conf/learner_base/sac.yaml); rmsprl/sbx_sac.py says what it changes. Everything else is
 # sbx's defaults, which follow SB3's (tau, target entropy, two critics, Adam, log-std clipping)
 # but for flax's initialisation.
