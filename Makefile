@@ -22,6 +22,10 @@ SWEEP_TARGETS := $(addprefix sweep-,$(SWEEPS))
 # nothing until confirmed: CONFIRM=1.
 BUDGET ?= paper
 CONFIRM ?=
+# After a command that stops unconfirmed (rmsprl.analysis.cost.NOT_CONFIRMED, exit code 3): the
+# target ends there, quietly (exit 0, no make error), having printed the cost; other failures
+# stay failures.
+UNLESS_CONFIRMED = ; rc=$$?; if [ $$rc -eq 3 ]; then exit 0; elif [ $$rc -ne 0 ]; then exit $$rc; fi;
 # local (one run after another: Hydra's basic launcher), joblib (parallel on this machine),
 # submitit_local, slurm (conf/hydra/launcher/slurm.yaml), or seed_groups: the seeds of each
 # setting trained in one process, in lockstep (learner=batched_sac, JAX: the sbx extra;
@@ -135,7 +139,8 @@ sweeps:
 
 $(SWEEP_TARGETS): sweep-%: install
 	$(if $(filter paper,$(BUDGET)),$(BIN)/python -m rmsprl.analysis.cost sweep $* --seeds $(SEEDS) \
-		$(if $(CONFIRM),--confirm) $(filter learner=%,$(LAUNCHER_ARGS_$(LAUNCHER)) $(ARGS)))
+		$(if $(CONFIRM),--confirm) $(filter learner=%,$(LAUNCHER_ARGS_$(LAUNCHER)) $(ARGS)) \
+		$(UNLESS_CONFIRMED)) \
 	$(BIN)/python -m rmsprl -m --config-name $* budget=$(BUDGET) \
 		hydra/launcher=$(HYDRA_LAUNCHER) hydra/sweeper=$(SWEEPER) 'seed=range(1,$(shell expr $(SEEDS) + 1))' \
 		$(LAUNCHER_ARGS_$(LAUNCHER)) $(SWEEPER_ARGS_$(SWEEPER)) $(ARGS)
@@ -155,7 +160,8 @@ table1 table2 table3: install
 $(EXPERIMENTS): install
 	$(BIN)/python -m rmsprl.analysis.figures $@ --budget $(BUDGET) --seeds $(SEEDS) \
 		--runs $(RUN_ROOT) --out $(REPORT_DIR) $(if $(CONFIRM),--confirm) -- \
-		hydra/launcher=$(HYDRA_LAUNCHER) $(LAUNCHER_ARGS_$(LAUNCHER)) $(ARGS)
+		hydra/launcher=$(HYDRA_LAUNCHER) $(LAUNCHER_ARGS_$(LAUNCHER)) $(ARGS) \
+		$(UNLESS_CONFIRMED)
 
 figures: $(EXPERIMENTS)
 

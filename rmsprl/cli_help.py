@@ -53,6 +53,8 @@ OVERRIDES: tuple[tuple[str, type | None], ...] = (
     ("teacher.k_alpha", schema.SelfPacedTeacherConfig),
     ("teacher.epsilon", schema.SelfPacedTeacherConfig),
     ("teacher.zeta", schema.SelfPacedTeacherConfig),
+    ("teacher.sigma_lb", schema.SelfPacedTeacherConfig),
+    ("teacher.kl_lb", schema.SelfPacedTeacherConfig),
     ("learner.learning_rate", schema.SACKeys),
     ("learner.batch_size", schema.SACKeys),
     ("learner.buffer_size", schema.SACKeys),

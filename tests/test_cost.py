@@ -86,3 +86,35 @@ def test_wall_time_is_bounded_by_the_runs_or_groups_that_run_at_once(tmp_path):
     assert "h on 16, one group a core" in cost.describe("x", group)
     sweep = cost.sweep_cost("two_door_rm_sprl", 12, "batched_sac")  # 192 settings, 2 groups each
     assert sweep.parallel == 192 * 2 and sweep.runs == 192 * 12
+
+
+def test_an_unconfirmed_figure_quotes_every_learners_cost(tmp_path, caplog):
+    runs = tmp_path / "outputs"
+    runs.mkdir()
+    figures.main(["fig2", "--runs", str(runs), "--out", str(tmp_path / "results")])
+    assert "core-hours with SB3 SAC" in caplog.text
+    [other] = [r.message for r in caplog.records if r.message.startswith("the other learners")]
+    assert "sbx SAC (ARGS=learner=sbx_sac) about " in other
+    assert "seed groups (LAUNCHER=seed_groups) about " in other
+    assert "SB3 SAC" not in other
+
+
+@pytest.mark.parametrize("target", ["fig2", "sweep-two_door_rm_sprl"])
+def test_make_without_confirm_prints_the_cost_and_stops_quietly(tmp_path, target):
+    """Exit 0 and no make error (``*** … Error 3`` read as a crash); nothing started."""
+    import subprocess
+    import sys
+
+    from conftest import REPO
+
+    runs = tmp_path / "outputs"
+    done = subprocess.run(
+        ["make", "-s", "-o", "install", target, f"VENV={sys.prefix}", f"RUN_ROOT={runs}",
+         f"REPORT_DIR={tmp_path / 'report'}", f"ARGS=hydra.sweep.dir={tmp_path / 'sweep'}"],
+        cwd=REPO, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    output = done.stdout + done.stderr
+    assert done.returncode == 0, output
+    assert "Error" not in output and "not started: confirm with CONFIRM=1" in output
+    assert "the other learners: " in output
+    assert not runs.exists() and not (tmp_path / "sweep").exists()

@@ -62,3 +62,53 @@ def test_the_parser_skips_placeholders_and_env_ids():
     text = "`conf/case/<case>.yaml` `rmsprl/TwoDoor-v0` [x](docs/missing.md) `rmsprl/runner.py`"
     assert named_paths(text) == {"docs/missing.md", "rmsprl/runner.py"}
     assert relative_links("[a](https://x.org) [b](#top) [c](results/x.md#part)") == {"results/x.md"}
+
+
+def _make_targets() -> set[str]:
+    """Every target of the Makefile, static pattern rules expanded (make's own database)."""
+    import subprocess
+
+    database = subprocess.run(
+        ["make", "-pRrq", "-f", "Makefile", ":"], cwd=REPO, capture_output=True, text=True
+    ).stdout
+    return set(re.findall(r"^([A-Za-z][\w.-]*):", database, flags=re.MULTILINE))
+
+
+# The files whose words a user follows: the pages, the configs' comments, --help.
+NAMING_FILES = [
+    *PAGES,
+    *sorted(str(p.relative_to(REPO)) for p in (REPO / "rmsprl" / "conf").rglob("*.yaml")),
+    *sorted(str(p.relative_to(REPO)) for p in (REPO / "sweeps").rglob("*")),
+    "Makefile",
+]
+
+
+# ``make <target>`` as a command: in a code span, or at the start of a (comment) line.
+COMMAND = re.compile(r"(?:`|^[ \t#]*)make (?:[A-Z_]+=\S+ )*([a-z][\w-]*[a-z0-9])", re.MULTILINE)
+
+
+def test_every_make_target_a_page_a_config_or_help_names_exists():
+    from rmsprl.cli_help import help_text
+
+    targets = _make_targets()
+    assert {"fig2", "sweep-two_door_rm_sprl", "install"} <= targets  # the parser finds them
+    texts = {name: (REPO / name).read_text() for name in NAMING_FILES if (REPO / name).is_file()}
+    texts["rmsprl --help"] = help_text()
+    named = {
+        (where, target)
+        for where, text in texts.items()
+        for target in COMMAND.findall(text)
+        if "%" not in target and "<" not in target
+    }
+    assert sorted((w, t) for w, t in named if t not in targets) == []
+
+
+def test_every_stable_override_the_readme_names_is_in_help():
+    from rmsprl.cli_help import OVERRIDES, help_text
+
+    text = " ".join((REPO / "README.md").read_text().split())
+    sentence = text.split("Stable override names: ", 1)[1].split(" and the options of", 1)[0]
+    stable = set(re.findall(r"`([\w.]+)`", sentence)) - {"protocol"}  # a group: in --help's
+    assert {"seed", "teacher.kl_lb"} <= stable  # the parser finds them
+    assert sorted(stable - {key for key, _ in OVERRIDES}) == []
+    assert all(f"  {key} " in help_text() for key in stable)

@@ -212,7 +212,7 @@ def test_make_target_launches_its_runs_then_reuses_them(tmp_path, monkeypatch):
     report = (out / "README.md").read_text()
     assert "budget `quick`" in report and "seeds 1, 2" in report
     assert f"Runs started at commit `{found[0].commit}`." in report
-    assert "Learner: `stable_baselines3.SAC` (4 runs); this section made" in report
+    assert "Learner: `learner=sac` (4 runs); this section made" in report
     assert "![A small comparison, two-door](small.png)" in report
     summary = pd.read_csv(out / "small_curricula.csv").set_index("method")
     assert summary.loc["Default", "reached KL ≤ 0.01 (seeds)"] == 2  # it samples the target

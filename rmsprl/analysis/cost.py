@@ -200,9 +200,36 @@ def _rated(learner: str) -> str:
     return f"learner={learner} at SB3 SAC's rate (its own is not measured)"
 
 
-def confirmed(what: str, cost: Cost, confirm: bool) -> bool:
-    """Log the cost; without ``confirm``, say how to confirm and return False."""
+# How a make user picks each measured learner.
+CHOOSE_LEARNER = {
+    "sac": "the default",
+    "sbx_sac": "ARGS=learner=sbx_sac",
+    "batched_sac": "LAUNCHER=seed_groups",
+}
+
+
+def with_learner(overrides: Sequence[str], learner: str) -> list[str]:
+    """``overrides`` with ``learner=<learner>`` in place of any learner they choose."""
+    return [*(o for o in overrides if not o.startswith("learner=")), f"learner={learner}"]
+
+
+def alternatives(cost: Cost, others: Iterable[Cost]) -> str:
+    """The same work with the other measured learners, one clause each: what to choose."""
+    clauses = [
+        f"{LEARNER_NAMES[c.learner]} ({CHOOSE_LEARNER[c.learner]}) about "
+        f"{c.core_hours:,.0f} core-hours, {c.wall_hours(2):,.0f} h on 2 cores"
+        for c in others
+        if c.learner != cost.learner and c.learner in LEARNER_NAMES
+    ]
+    return "the other learners: " + "; ".join(clauses) if clauses else ""
+
+
+def confirmed(what: str, cost: Cost, confirm: bool, others: Iterable[Cost] = ()) -> bool:
+    """Log the cost (and ``others``: the same work with the other learners); without
+    ``confirm``, say how to confirm and return False."""
     log.warning("%s", describe(what, cost))
+    if line := alternatives(cost, others):
+        log.warning("%s", line)
     if not confirm:
         log.warning(
             "not started: confirm with CONFIRM=1 (make) or --confirm; finished runs are "
@@ -222,8 +249,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     args = parser.parse_intermixed_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    cost = sweep_cost(args.name, args.seeds, learner_of(args.overrides), lanes_of(args.overrides))
-    return 0 if confirmed(f"sweep-{args.name}", cost, args.confirm) else NOT_CONFIRMED
+    lanes = lanes_of(args.overrides)
+    cost = sweep_cost(args.name, args.seeds, learner_of(args.overrides), lanes)
+    others = [sweep_cost(args.name, args.seeds, learner, lanes) for learner in STEPS_PER_S]
+    return 0 if confirmed(f"sweep-{args.name}", cost, args.confirm, others) else NOT_CONFIRMED
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime as dt
+import functools
 import logging
 import shlex
 import sys
@@ -37,7 +38,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rmsprl import CONF_DIR
+from rmsprl import CONF_DIR, schema
 from rmsprl.analysis import plots
 from rmsprl.analysis.comparisons import (
     ALPHA,
@@ -49,7 +50,13 @@ from rmsprl.analysis.comparisons import (
     mean_effect,
     rank_effect,
 )
-from rmsprl.analysis.cost import NOT_CONFIRMED, confirmed, unfinished_cost
+from rmsprl.analysis.cost import (
+    NOT_CONFIRMED,
+    STEPS_PER_S,
+    confirmed,
+    unfinished_cost,
+    with_learner,
+)
 from rmsprl.analysis.launch import launch_runs
 from rmsprl.analysis.markdown import bullet_list, image, link, markdown_table, section
 from rmsprl.analysis.paper import CLAIMS, SUPPLEMENT_ROW, TABLE4, TABLE5, SupplementTable
@@ -867,10 +874,29 @@ def _run_commits(runs: Sequence[Run]) -> str:
 
 
 def _run_learners(runs: Sequence[Run]) -> str:
-    """What trained the runs (their configs' ``learner._target_``), with how many runs each."""
-    learners = pd.Series([saved_learner(r.path) or "not recorded" for r in runs])
+    """What trained the runs, as the option that chooses it (``learner=batched_sac``; the
+    configs' ``learner._target_`` where no option of conf/learner/ has it), with how many runs
+    each."""
+    options = learner_options()
+    learners = pd.Series(
+        [
+            f"learner={options[t]}" if t in options else (t or "not recorded")
+            for t in (saved_learner(r.path) for r in runs)
+        ]
+    )
     counts = learners.value_counts(sort=False)
-    return "Learner: " + ", ".join(f"`{name}` ({n} runs)" for name, n in counts.items())
+    return "Learner: " + ", ".join(
+        f"`{name}` ({n} run{'' if n == 1 else 's'})" for name, n in counts.items()
+    )
+
+
+@functools.cache
+def learner_options() -> dict[str, str]:
+    """Each ``learner._target_`` of conf/learner/'s options → the option's name."""
+    names = sorted(p.stem for p in (CONF_DIR / "learner").glob("*.yaml"))
+    return {
+        str(schema.compose_config([f"learner={name}"]).learner._target_): name for name in names
+    }
 
 
 def experiment_runs(
@@ -1044,7 +1070,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             for r in case_runs
         ]
         todo = unfinished_cost(runs, overrides)
-        if todo.runs and not confirmed(" ".join(args.experiments), todo, args.confirm):
+        others = [unfinished_cost(runs, with_learner(overrides, name)) for name in STEPS_PER_S]
+        if todo.runs and not confirmed(" ".join(args.experiments), todo, args.confirm, others):
             return NOT_CONFIRMED
     for name in args.experiments:
         exp = EXPERIMENTS[name]

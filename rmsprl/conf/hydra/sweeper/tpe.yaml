@@ -2,7 +2,7 @@
 # each trial is one setting drawn by TPE, run for every seed and measured in rungs where the
 # pruner may stop it; the study is kept in SQLite and running the command again continues it.
 #   python -m rmsprl -m -cn two_door_rm_sprl hydra/sweeper=tpe budget=paper
-#   make tune-two_door_rm_sprl TRIALS=40
+#   make sweep-two_door_rm_sprl SWEEPER=tpe TRIALS=40
 defaults:
   - tpe_base
   - pruner: median
