@@ -336,20 +336,25 @@ REFUSED_BEFORE_HEAVY_IMPORTS = [
 HEAVY_MODULES = ("torch", "stable_baselines3", "jax", "mujoco", "sklearn", "scipy.optimize")
 
 
-@pytest.mark.parametrize("overrides", REFUSED_BEFORE_HEAVY_IMPORTS)
-def test_a_bad_value_is_refused_before_the_heavy_imports(tmp_path, overrides):
-    # Which heavy modules were imported, printed at exit (the refusal exits with code 2).
+def run_noting_heavy_imports(run_dir: Path, overrides: list[str], prelude: str = ""):
+    """The app in a subprocess (after ``prelude``) that prints, at exit, which of
+    :data:`HEAVY_MODULES` it imported (a refusal exits with code 2)."""
     script = (
-        "import atexit, sys\n"
+        f"import atexit, sys\n{prelude}"
         f"heavy = {HEAVY_MODULES!r}\n"
-        "atexit.register(lambda: print('imported:', [m for m in heavy if m in sys.modules]))\n"
-        f"sys.argv = ['rmsprl', 'hydra.run.dir={tmp_path / 'run'}', *{overrides.split()!r}]\n"
+        "atexit.register(lambda: print('imported:', [m for m in heavy if sys.modules.get(m)]))\n"
+        f"sys.argv = ['rmsprl', 'hydra.run.dir={run_dir}', *{overrides!r}]\n"
         "from rmsprl.__main__ import cli\n"
         "cli()\n"
     )
-    result = subprocess.run(
+    return subprocess.run(
         [sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=120
     )
+
+
+@pytest.mark.parametrize("overrides", REFUSED_BEFORE_HEAVY_IMPORTS)
+def test_a_bad_value_is_refused_before_the_heavy_imports(tmp_path, overrides):
+    result = run_noting_heavy_imports(tmp_path / "run", overrides.split())
     output = result.stdout + result.stderr
     assert result.returncode == 2, output
     assert "invalid config: " in output
@@ -363,18 +368,8 @@ def test_a_bad_value_is_refused_before_the_heavy_imports(tmp_path, overrides):
 def test_a_learner_without_its_extra_is_refused_with_the_install_command(tmp_path, learner, target):
     """JAX and sbx made unimportable: one line naming the extra and the command that fits this
     checkout, before any heavy import."""
-    script = (
-        "import atexit, sys\n"
-        "sys.modules.update(dict.fromkeys(['jax', 'sbx', 'flax', 'optax']))  # not installed\n"
-        f"heavy = {HEAVY_MODULES!r}\n"
-        "atexit.register(lambda: print('imported:', [m for m in heavy if sys.modules.get(m)]))\n"
-        f"sys.argv = ['rmsprl', 'hydra.run.dir={tmp_path / 'run'}', 'learner={learner}']\n"
-        "from rmsprl.__main__ import cli\n"
-        "cli()\n"
-    )
-    result = subprocess.run(
-        [sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=120
-    )
+    hidden = "sys.modules.update(dict.fromkeys(['jax', 'sbx', 'flax', 'optax']))\n"
+    result = run_noting_heavy_imports(tmp_path / "run", [f"learner={learner}"], prelude=hidden)
     assert result.returncode == 2, result.stdout + result.stderr
     [line] = result.stderr.strip().splitlines()
     assert line.startswith(f"rmsprl: invalid config: learner._target_: {target} needs the sbx ")
