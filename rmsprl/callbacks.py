@@ -208,6 +208,8 @@ def _plural(n: int, noun: str) -> str:
 def run_summary(rows: Sequence[dict[str, Any]], output_dir: Any, context_dim: int) -> str:
     """The paragraph a finished run ends with: what moved, how it did, where its files are and
     what to try next."""
+    if not rows:
+        return f"Finished with no iteration; files in {output_dir}."
     first, last = rows[0], rows[-1]
 
     def mean(row: dict[str, Any]) -> str:
