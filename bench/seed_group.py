@@ -1,4 +1,4 @@
-"""Aggregate env steps/s of a group of seeds in lockstep (rmsprl/batched_sac.py) vs one-seed SACs.
+"""Aggregate env steps/s of a group of seeds in lockstep (rmsprl/batched_sac/) vs one-seed SACs.
 
     python bench/seed_group.py [two_door] [swimmer] [halfcheetah] [--n-seeds 10]
                                [--steps 2000] [--repeats 3] [--sbx-cases halfcheetah ...]

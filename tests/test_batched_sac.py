@@ -1,4 +1,4 @@
-"""The seed-batched SAC (rmsprl/batched_sac.py): actions, seed independence, exact resumption,
+"""The seed-batched SAC (rmsprl/batched_sac/): actions, seed independence, exact resumption,
 learning on Pendulum (slow), bad settings."""
 
 from __future__ import annotations
@@ -415,7 +415,8 @@ def run_sb3_on_the_groups_random_numbers(tmp_path, monkeypatch, overrides):
     low, high = model.action_space.low, model.action_space.high
     act_dim = low.size
 
-    # The group's draws, in its order (batched_sac.py: act_one, sample_indices, gradient_step).
+    # The group's draws, in its order (batched_sac/update.py: act_one, sample_indices,
+    # gradient_step).
     keys = {name: key[0] for name, key in learner._keys.items()}
     drawn = {"mode": None, "uniform": None, "noise": [], "steps": 0}
 

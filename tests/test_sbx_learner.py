@@ -74,7 +74,10 @@ def test_interrupted_sbx_run_resumes_to_the_same_rows_and_values(compose_config,
 @pytest.mark.parametrize(
     ("override", "expected"),
     [
-        ("+learner.gradient_stepz=4", "learner.gradient_stepz: Key 'gradient_stepz' not in"),
+        (
+            "+learner.gradient_stepz=4",
+            "learner.gradient_stepz: learner has no key 'gradient_stepz'; allowed: batch_size,",
+        ),
         ("learner.updates_per_call=0", "learner.updates_per_call: must be an integer in [1, 4096]"),
         ("learner.updates_per_call=abc", "learner.updates_per_call: Value 'abc' of type 'str'"),
     ],

@@ -531,7 +531,7 @@ def main(argv: list[str] | None = None) -> None:
     curves = pd.read_csv(out / CURVES_FILE)
     if "settings" in made:
         intro = (
-            "SB3's SAC and the seed-batched SAC (`rmsprl/batched_sac.py`, `seed_axis=map`) with "
+            "SB3's SAC and the seed-batched SAC (`rmsprl/batched_sac/`, `seed_axis=map`) with "
             f"the settings below (`conf/learner_study/{made.study}.yaml`). Rebuild: `python -m "
             f"rmsprl.analysis.learner_equivalence {made.study} --no-run --out {out}`.\n\n"
             + "".join(f"- {LEARNERS[k]}: {v:.0f} s of wall time\n" for k, v in made.wall_s.items())
