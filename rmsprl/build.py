@@ -12,14 +12,17 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from rmsprl import schema
+from rmsprl import run_files, schema
 from rmsprl.config_errors import config_section
 from rmsprl.episodes import CurriculumWrapper
 from rmsprl.runner import CurriculumRunner
 from rmsprl.seed_group import OneSeedGroup, SeedGroupRunner, SeedRun
+from rmsprl.tracking import RunLabels, Tracker
 
 
 def build_seed_run(
@@ -67,9 +70,66 @@ def build_seed_run(
         train_env=train_env,
         evaluator=evaluator,
         output_dir=Path(output_dir),
-        run_config=OmegaConf.to_container(cfg, resolve=True, enum_to_str=True),
+        run_config=run_config(cfg),
     )
     return run, make_learner, make_runner
+
+
+def run_config(cfg: DictConfig) -> dict[str, Any]:
+    """The run's own config, resolved: what ``run_config.yaml`` records and a start compares.
+    ``tracking`` is not part of it: where a run is reported changes neither its results nor
+    its directory, so a run started untracked resumes tracked."""
+    config = OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
+    config.pop("tracking", None)
+    return config
+
+
+def build_tracker(cfg: DictConfig) -> Tracker:
+    """The run's tracking backend (``tracking=``); raises :class:`ConfigError` when its
+    package is not installed, so that the start is refused before any work."""
+    with config_section("tracking"):
+        tracker = instantiate(cfg.tracking)
+    tracker.require()
+    return tracker
+
+
+def tracking_labels(cfg: DictConfig, output_dir: Path) -> RunLabels:
+    """The run's method, case, budget, protocol, seed, setting and run root, from Hydra's
+    choices and overrides of this job (``unknown`` outside a Hydra app).
+
+    The setting is what the seeds of one setting share: ``<case>/<method>/<budget>``, then the
+    job's other overrides as its run directory's last part has them, less ``seed``. The run
+    root is the sweep's directory in a multirun; in a single run, the directory the run's
+    path (:func:`rmsprl.run_files.run_path`) lies under, else the run directory's parent.
+    """
+    hydra = HydraConfig.get() if HydraConfig.initialized() else None
+    choices = dict(hydra.runtime.choices) if hydra is not None else {}
+    case, method, budget, protocol = (
+        str(choices.get(g, "unknown")) for g in ("case", "teacher", "budget", "protocol")
+    )
+    output_dir = Path(output_dir)
+    if hydra is None:
+        return RunLabels(
+            method,
+            case,
+            budget,
+            protocol,
+            cfg.seed,
+            "/".join((case, method, budget)),
+            output_dir.parent,
+        )
+    excluded = {*hydra.job.config.override_dirname.exclude_keys, "seed"}
+    kept = sorted(
+        o for o in hydra.overrides.task if o.split("=", 1)[0].lstrip("+~") not in excluded
+    )
+    setting = "/".join((case, method, budget, *([",".join(kept)] if kept else [])))
+    if hydra.mode == RunMode.MULTIRUN:
+        root = Path(hydra.sweep.dir)
+    else:
+        path = run_files.run_path(case, method, budget, cfg.seed, hydra.job.override_dirname)
+        text = output_dir.as_posix()
+        root = Path(text[: -len(path) - 1]) if text.endswith(f"/{path}") else output_dir.parent
+    return RunLabels(method, case, budget, protocol, int(cfg.seed), setting, root.absolute())
 
 
 def groups_seeds(cfg: DictConfig) -> bool:

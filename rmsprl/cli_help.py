@@ -24,6 +24,7 @@ CHOICES = {
     "protocol": "whose protocol: the published code's (behind the paper's figures) or the text's",
     "learner": "the SAC implementation",
     "mapping": "the map F from RM transitions to context coordinates (RM-guided SPRL)",
+    "tracking": "where each run is also reported: nowhere, MLflow or W&B (docs/tracking.md)",
 }
 # Launchers and sweepers of a multirun (-m); Hydra's own plugins have no file in conf/.
 LAUNCHERS = {

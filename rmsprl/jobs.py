@@ -52,6 +52,7 @@ from rmsprl.run_files import (
 if TYPE_CHECKING:
     from rmsprl.runner import CurriculumRunner
     from rmsprl.seed_group import OneSeedGroup
+    from rmsprl.tracking import TrackedRun
 
 log = logging.getLogger("rmsprl")
 
@@ -102,6 +103,7 @@ def check(cfg: DictConfig, output_dir: Path) -> tuple[CurriculumRunner | OneSeed
         schema.check(cfg)
         from rmsprl import build  # the heavy imports, only for a config that passed
 
+        build.build_tracker(cfg)  # a tracking backend that is not installed: refused now
         runner = build.build_runner(cfg, output_dir)
         return runner, runner.plan()
 
@@ -137,11 +139,28 @@ def run(
     """
     record_start(cfg, output_dir, plan)
     log_start(cfg, output_dir, runner.iterations, runner.n_step)
+    tracked = start_tracking(cfg, output_dir, plan)
     try:
-        rows = runner.run(plan)
+        rows = runner.run(plan, writers=[tracked.write])
     except RunError as err:
+        tracked.end(failed=True)
         raise stopped(err) from None
+    except BaseException as err:
+        tracked.end(failed=not isinstance(err, KeyboardInterrupt))
+        raise
+    tracked.finish(rows, output_dir)
     return final_return(rows)
+
+
+def start_tracking(cfg: DictConfig, output_dir: Path, plan: StartPlan) -> TrackedRun:
+    """The run's tracked run (``tracking=``), opened or continued, holding the rows the run
+    has so far (a resumed run's, from its checkpoint)."""
+    from rmsprl import build
+
+    rows = plan.checkpoint.state.get("rows", []) if plan.checkpoint is not None else []
+    return build.build_tracker(cfg).start(
+        output_dir, build.run_config(cfg), build.tracking_labels(cfg, output_dir), rows
+    )
 
 
 def stopped(err: RunError) -> RunFailed:

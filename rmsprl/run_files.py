@@ -42,6 +42,7 @@ PROVENANCE_FILE = "provenance.json"  # the commit that started the run
 FAILURE_FILE = "failure.json"  # why the last attempt failed
 LOCK_FILE = ".lock"  # flock-ed by the process running the run (rmsprl.jobs.exclusive)
 PRUNED_FILE = "pruned.json"  # a tuning study stopped this run early (rmsprl.tuning)
+TRACKING_FILE = "tracking.json"  # the run's MLflow / W&B run, continued on resume (rmsprl.tracking)
 CHECKPOINTS_DIR = "checkpoints"  # rmsprl.checkpoint: iteration_<k>/ each
 CHECKPOINT_PREFIX = "iteration_"
 HYDRA_DIR = ".hydra"  # config.yaml, hydra.yaml, overrides.yaml (rmsprl.hydra_run)
@@ -52,7 +53,7 @@ FINAL_FILES = (METRICS_FILE, POLICY_FILE, TEACHER_FILE)
 RUN_FILES = (RUN_CONFIG_FILE, MARKER_FILE, *FINAL_FILES, CHECKPOINTS_DIR)
 # What a start writes before it records the run's config (a directory that holds only these,
 # or nothing, is a place where a run may start).
-BEFORE_A_RUN = (HYDRA_DIR, LOCK_FILE, PROVENANCE_FILE, FAILURE_FILE)
+BEFORE_A_RUN = (HYDRA_DIR, LOCK_FILE, PROVENANCE_FILE, FAILURE_FILE, TRACKING_FILE)
 # Every name rmsprl writes in a run directory: nothing else there is touched (or taken).
 RUN_DIRECTORY_NAMES = (*RUN_FILES, *BEFORE_A_RUN, PRUNED_FILE, TENSORBOARD_DIR)
 FORMAT_VERSION = 1

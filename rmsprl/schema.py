@@ -467,6 +467,47 @@ class EvaluationConfig:
     """act with the policy's mean action"""
 
 
+# -------------------------------------------------------------------------------------- tracking
+
+
+@dataclass
+class NoTrackingConfig:
+    """``tracking=none``: nothing tracked (:class:`rmsprl.tracking.NoTracking`)."""
+
+    _target_: str = "rmsprl.tracking.NoTracking"
+
+
+@dataclass
+class MLflowTrackingConfig:
+    """``tracking=mlflow`` (:class:`rmsprl.tracking.MLflowTracker`, docs/tracking.md)."""
+
+    _target_: str = "rmsprl.tracking.MLflowTracker"
+    tracking_uri: str | None = None
+    """the MLflow store; null: MLFLOW_TRACKING_URI, else file:<run root>/mlruns"""
+    experiment: str = "rmsprl"
+    """the MLflow experiment of every run (the seeds of a setting share the tag setting)"""
+    artifacts: bool = True
+    """log the final policy.zip and teacher.json as the run's artifacts"""
+
+
+def _check_wandb_mode(where: str, value: Any) -> None:
+    if value is not None:
+        _one_of("offline", "online")(where, value)
+
+
+@dataclass
+class WandbTrackingConfig:
+    """``tracking=wandb`` (:class:`rmsprl.tracking.WandbTracker`, docs/tracking.md)."""
+
+    _target_: str = "rmsprl.tracking.WandbTracker"
+    project: str = "rmsprl"
+    """the W&B project"""
+    entity: str | None = None
+    """the W&B entity (user or team); null: W&B's default"""
+    mode: str | None = field(default=None, metadata={"check": _check_wandb_mode})
+    """offline or online; null: WANDB_MODE, else offline (files under <run root>/wandb)"""
+
+
 # The schemas, by the Hydra group they are stored in (``/schema/<group>/<name>``).
 SCHEMAS: dict[str, dict[str, type]] = {
     "teacher": {
@@ -479,6 +520,11 @@ SCHEMAS: dict[str, dict[str, type]] = {
     "learner": {"sac": SACConfig, "sbx_sac": SbxSACConfig, "batched_sac": BatchedSACConfig},
     "runner": {"curriculum": RunnerConfig},
     "evaluation": {"target_contexts": EvaluationConfig},
+    "tracking": {
+        "none": NoTrackingConfig,
+        "mlflow": MLflowTrackingConfig,
+        "wandb": WandbTrackingConfig,
+    },
 }
 GROUPS = tuple(SCHEMAS)
 

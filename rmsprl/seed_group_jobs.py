@@ -33,6 +33,7 @@ from rmsprl import jobs as lifecycle
 from rmsprl.errors import RunError
 from rmsprl.run_directory import plan_start
 from rmsprl.seed_group import SeedRun
+from rmsprl.tracking import TrackedRun
 
 log = logging.getLogger(__name__)
 
@@ -106,6 +107,9 @@ def _run_accepted(jobs: list[_Job], stack: contextlib.ExitStack) -> None:
         lifecycle.log_start(
             job.task, job.output_dir, job.task.runner.iterations, job.task.runner.n_step
         )
+        # Each seed its own tracked run, labelled with its own job's choices and overrides.
+        job.tracked = lifecycle.start_tracking(job.task, job.output_dir, job.plan)
+        job.run.writers.append(job.tracked.write)
     try:
         with lifecycle.refusals(jobs[0].task):
             group = build.group_runner([job.parts for job in jobs])
@@ -121,6 +125,10 @@ def _run_accepted(jobs: list[_Job], stack: contextlib.ExitStack) -> None:
     except Exception as err:
         _fail_unfinished(jobs, lifecycle.RunFailed(1, f"{type(err).__name__}: {err}"), err)
         return
+    except BaseException:  # interrupted: every seed resumes, its tracked run with it
+        for job in jobs:
+            job.tracked.end(failed=False)
+        raise
     for job, rows in zip(jobs, results, strict=True):
         job.complete(rows)
 
@@ -163,6 +171,7 @@ class _Job:
         )
         self.parts: tuple[SeedRun, Any, Any] | None = None
         self.plan: Any = None
+        self.tracked: TrackedRun | None = None
 
     @property
     def run(self) -> SeedRun:
@@ -178,6 +187,7 @@ class _Job:
         self.activate()
         try:
             with lifecycle.refusals(self.task):
+                build.build_tracker(self.task)  # a backend that is not installed: refused
                 self.parts = build.build_seed_run(self.task, self.output_dir)
                 self.plan = plan_start(
                     self.output_dir, self.run.run_config, self.task.runner.iterations
@@ -192,10 +202,14 @@ class _Job:
 
     def fail(self, err: lifecycle.RunFailed, returned: BaseException | None = None) -> None:
         lifecycle.record_failure(self.output_dir, err.code, str(err))
+        if self.tracked is not None:
+            self.tracked.end(failed=True)
         self.result.return_value = err if returned is None else returned
         self.result.status = JobStatus.FAILED
 
     def complete(self, rows: list[dict[str, Any]]) -> None:
+        if self.tracked is not None:
+            self.tracked.finish(rows, self.output_dir)
         self.result.return_value = lifecycle.final_return(rows)
         self.result.status = JobStatus.COMPLETED
 

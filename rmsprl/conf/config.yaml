@@ -13,6 +13,9 @@ defaults:
   - optional protocol_case: ${protocol}_${case}
   - _self_
   - budget: quick
+  # none, mlflow or wandb: where each run's config, metrics and final files are also sent
+  # (docs/tracking.md); not part of the run: it changes neither its directory nor its config.
+  - tracking: none
   # Hydra's logging without its log file: the app opens rmsprl.log once a start is accepted.
   - override hydra/job_logging: console
   - override hydra/help: rmsprl  # --help: the groups, their options and the stable overrides
@@ -49,4 +52,6 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [case, teacher, budget, seed, runner.progress_bar, runner.iterations]
+        exclude_keys: [case, teacher, budget, seed, runner.progress_bar, runner.iterations,
+          tracking, tracking.tracking_uri, tracking.experiment, tracking.artifacts,
+          tracking.project, tracking.entity, tracking.mode]

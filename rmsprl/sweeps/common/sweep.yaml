@@ -10,8 +10,11 @@ hydra:
     config:
       override_dirname:
         # The budget is in the sweep's directory already; the progress bar changes no result;
-        # a larger runner.iterations continues a run in its directory.
-        exclude_keys: [budget, runner.progress_bar, runner.iterations]
+        # a larger runner.iterations continues a run in its directory; tracking is not part
+        # of a run (docs/tracking.md).
+        exclude_keys: [budget, runner.progress_bar, runner.iterations, tracking,
+          tracking.tracking_uri, tracking.experiment, tracking.artifacts, tracking.project,
+          tracking.entity, tracking.mode]
   sweeper:
     params:
       seed: range(1,4)  # 3 seeds; `seed=range(1,11)` (or make … SEEDS=10) for 10
