@@ -8,7 +8,8 @@ steps, so that a job ends the same way whichever ran it:
   nothing written; a refusal is :class:`RunFailed` with exit code 2 (:func:`refusals`) and
   :func:`record_refusal` keeps it where no run is;
 - **start**: :func:`exclusive` (the run directory's lock), :func:`record_start` (Hydra's
-  metadata, the provenance), :func:`log_start`;
+  metadata, the provenance), :func:`log_start`, :func:`start_tracking` (the run's MLflow or
+  W&B run, :mod:`rmsprl.tracking`: a row writer, finished or ended with the job);
 - **finish**: :func:`final_return`, the job's result for a sweeper;
 - **fail**: :func:`stopped` (a run error as exit code 3), :func:`record_failure`.
 
