@@ -108,28 +108,22 @@ def tracking_labels(cfg: DictConfig, output_dir: Path) -> RunLabels:
         str(choices.get(g, "unknown")) for g in ("case", "teacher", "budget", "protocol")
     )
     output_dir = Path(output_dir)
-    if hydra is None:
-        return RunLabels(
-            method,
-            case,
-            budget,
-            protocol,
-            cfg.seed,
-            "/".join((case, method, budget)),
-            output_dir.parent,
+    parts, root = [case, method, budget], output_dir.parent
+    if hydra is not None:
+        excluded = {*hydra.job.config.override_dirname.exclude_keys, "seed"}
+        kept = sorted(
+            o for o in hydra.overrides.task if o.split("=", 1)[0].lstrip("+~") not in excluded
         )
-    excluded = {*hydra.job.config.override_dirname.exclude_keys, "seed"}
-    kept = sorted(
-        o for o in hydra.overrides.task if o.split("=", 1)[0].lstrip("+~") not in excluded
+        parts += [",".join(kept)] if kept else []
+        if hydra.mode == RunMode.MULTIRUN:
+            root = Path(hydra.sweep.dir)
+        else:
+            path = run_files.run_path(case, method, budget, cfg.seed, hydra.job.override_dirname)
+            text = output_dir.as_posix()
+            root = Path(text[: -len(path) - 1]) if text.endswith(f"/{path}") else root
+    return RunLabels(
+        method, case, budget, protocol, int(cfg.seed), "/".join(parts), root.absolute()
     )
-    setting = "/".join((case, method, budget, *([",".join(kept)] if kept else [])))
-    if hydra.mode == RunMode.MULTIRUN:
-        root = Path(hydra.sweep.dir)
-    else:
-        path = run_files.run_path(case, method, budget, cfg.seed, hydra.job.override_dirname)
-        text = output_dir.as_posix()
-        root = Path(text[: -len(path) - 1]) if text.endswith(f"/{path}") else output_dir.parent
-    return RunLabels(method, case, budget, protocol, int(cfg.seed), setting, root.absolute())
 
 
 def groups_seeds(cfg: DictConfig) -> bool:

@@ -107,10 +107,11 @@ def _run_accepted(jobs: list[_Job], stack: contextlib.ExitStack) -> None:
         lifecycle.log_start(
             job.task, job.output_dir, job.task.runner.iterations, job.task.runner.n_step
         )
-        # Each seed its own tracked run, labelled with its own job's choices and overrides.
-        job.tracked = lifecycle.start_tracking(job.task, job.output_dir, job.plan)
-        job.run.writers.append(job.tracked.write)
     try:
+        for job in jobs:  # each seed its own tracked run, labelled with its own job's choices
+            job.activate()
+            job.tracked = lifecycle.start_tracking(job.task, job.output_dir, job.plan)
+            job.run.writers.append(job.tracked.write)
         with lifecycle.refusals(jobs[0].task):
             group = build.group_runner([job.parts for job in jobs])
         results = group.run([job.plan for job in jobs])
@@ -127,7 +128,8 @@ def _run_accepted(jobs: list[_Job], stack: contextlib.ExitStack) -> None:
         return
     except BaseException:  # interrupted: every seed resumes, its tracked run with it
         for job in jobs:
-            job.tracked.end(failed=False)
+            if job.tracked is not None:
+                job.tracked.end(failed=False)
         raise
     for job, rows in zip(jobs, results, strict=True):
         job.complete(rows)
