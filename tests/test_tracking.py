@@ -265,6 +265,6 @@ def test_wandb_runs_offline_under_the_run_root_and_a_resumed_run_continues_it(
                 steps.append(record.history.step.num)
                 logged[record.history.step.num] = items
     assert steps == [1, 2, 3, 4]  # offline, each iteration once
-    assert groups == {"unknown/unknown/unknown"}  # outside Hydra; the app's: the setting
+    assert groups == {"two_door/unknown/unknown"}  # outside Hydra: the config names the case
     for row in rows:
         assert logged[row["iteration"]]["train_return"] == pytest.approx(row["train_return"])
