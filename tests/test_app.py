@@ -468,3 +468,15 @@ def test_the_log_and_provenance_name_the_device_and_the_version(tmp_path):
     provenance = json.loads((run_dir / "provenance.json").read_text())
     assert provenance["device"] == "cpu" and provenance["version"] == version
     assert f"1 iteration x 200 steps | device cpu | rmsprl {version} ->" in result.stdout
+
+
+def test_hydras_flags_given_together_are_one_line():
+    """``-m`` with ``--cfg``: Hydra's 13-line traceback, here one line saying what to do."""
+    result = subprocess.run(
+        [sys.executable, "-m", "rmsprl", "-m", "--cfg", "job", "seed=1,2"],
+        cwd=REPO, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert result.returncode == 2, result.stdout + result.stderr
+    [line] = result.stderr.strip().splitlines()
+    assert line.startswith("rmsprl: -m and --cfg: one of --run, --multirun, --cfg, --info and ")
+    assert "drop -m" in line and "Traceback" not in result.stdout
