@@ -21,6 +21,7 @@ from stable_baselines3.common.logger import HParam, Logger
 from tqdm import tqdm
 
 from rmsprl.curriculum import CurriculumIteration
+from rmsprl.targets import HYDRA_KEYS
 
 log = logging.getLogger(__name__)
 
@@ -112,7 +113,6 @@ HPARAM_METRICS = ("eval_success", "eval_return", "train_return", "kl_to_target")
 # every method's and budget's numbers (the run's own reach these groups resolved), ``protocol``
 # the choices the teacher's values resolve.
 OWN_GROUPS = ("teacher", "learner", "runner", "env", "evaluation", "mapping", "seed")
-_HYDRA_KEYS = ("_target_", "_partial_", "_convert_", "_recursive_", "_args_")
 
 
 def write_hparams(
@@ -136,7 +136,7 @@ def write_hparams(
     own = {group: run_config[group] for group in OWN_GROUPS if group in run_config}
     hparams: dict[str, bool | str | float] = dict(labels or {})
     hparams.update(
-        (k, v) for k, v in _flat_scalars(own).items() if k.rsplit(".", 1)[-1] not in _HYDRA_KEYS
+        (k, v) for k, v in _flat_scalars(own).items() if k.rsplit(".", 1)[-1] not in HYDRA_KEYS
     )
     logger.record(
         "hparams",

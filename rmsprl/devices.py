@@ -12,13 +12,12 @@ import importlib.metadata
 from typing import Any
 
 from rmsprl.errors import ConfigError
-
-# The learners that compute with JAX (the others with torch), by their _target_'s module.
-JAX_LEARNERS = ("rmsprl.sbx_sac", "rmsprl.batched_sac")
+from rmsprl.extras import EXTRA_OF_MODULE
 
 
 def _uses_jax(target: str) -> bool:
-    return target.rsplit(".", 1)[0] in JAX_LEARNERS
+    """Whether the learner of ``target`` computes with JAX (its extra installs JAX), not torch."""
+    return "jax" in EXTRA_OF_MODULE.get(target.rsplit(".", 1)[0], ("", ()))[1]
 
 
 def check_device(target: str, device: Any) -> None:

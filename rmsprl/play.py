@@ -94,7 +94,7 @@ def read_config(run_dir: Path) -> DictConfig:
         raise PlayError(f"run dir: {path} is unreadable ({reason})") from None
     if not isinstance(recorded, dict):
         raise PlayError(f"run dir: {path} does not hold a config")
-    if (where := _interpolation(recorded)) is not None:
+    if (where := _first_key(recorded, _is_interpolation)) is not None:
         raise PlayError(
             f"run dir: {path} holds an interpolation at {where} (a run records its config "
             "resolved: values only); allowed: a run_config.yaml the run wrote"
@@ -108,15 +108,25 @@ def read_config(run_dir: Path) -> DictConfig:
     return cfg
 
 
-def _interpolation(node: Any, where: str = "") -> str | None:
-    """The first key of ``node`` whose value holds ``${…}`` (or None)."""
+def _first_key(node: Any, hit: Callable[[Any], bool], where: str = "") -> str | None:
+    """The first key under ``node`` (``where`` itself included) whose value ``hit`` holds."""
+    if hit(node):
+        return where
     if isinstance(node, dict):
         items = ((f"{where}.{k}" if where else str(k), v) for k, v in node.items())
     elif isinstance(node, list):
         items = ((f"{where}[{i}]", v) for i, v in enumerate(node))
     else:
-        return where if isinstance(node, str) and "${" in node else None
-    return next((found for key, v in items if (found := _interpolation(v, key)) is not None), None)
+        return None
+    return next((found for key, v in items if (found := _first_key(v, hit, key)) is not None), None)
+
+
+def _is_interpolation(value: Any) -> bool:
+    return isinstance(value, str) and "${" in value
+
+
+def _is_target_node(value: Any) -> bool:
+    return isinstance(value, dict) and "_target_" in value
 
 
 def _sb3_policy(path: Path, deterministic: bool) -> Policy:
@@ -170,10 +180,6 @@ def load_policy(
     return loaders[target](zip_path, deterministic)
 
 
-# Hydra's own keys of an env node: not keyword values of the env.
-_HYDRA_KEYS = frozenset({"_target_", "_partial_", "_convert_", "_recursive_", "_args_"})
-
-
 def make_env(recorded: DictConfig, render_mode: str | None = None) -> Any:
     """The run's env, made by ``gymnasium.make`` from its recorded id and keyword values.
 
@@ -199,23 +205,12 @@ def env_settings(node: Any) -> tuple[str, dict[str, Any]]:
         raise PlayError(f"env._target_: got {target!r}; allowed: 'gymnasium.make'")
     if node.get("id") not in ids:
         raise PlayError(f"env.id: got {node.get('id')!r}; allowed: one of {ids}")
-    kwargs = {key: value for key, value in node.items() if key not in _HYDRA_KEYS}
-    if (where := _nested_target(kwargs, "env")) is not None:
+    from rmsprl.targets import HYDRA_KEYS
+
+    kwargs = {key: value for key, value in node.items() if key not in HYDRA_KEYS}
+    if (where := _first_key(kwargs, _is_target_node, "env")) is not None:
         raise PlayError(f"{where}: got a node with a _target_; allowed: plain values")
     return kwargs.pop("id"), kwargs
-
-
-def _nested_target(node: Any, where: str) -> str | None:
-    """The first key under ``node`` that holds a ``_target_`` (or None)."""
-    if isinstance(node, dict):
-        if "_target_" in node:
-            return where
-        items = ((f"{where}.{k}", v) for k, v in node.items())
-    elif isinstance(node, list):
-        items = ((f"{where}[{i}]", v) for i, v in enumerate(node))
-    else:
-        return None
-    return next((found for key, v in items if (found := _nested_target(v, key)) is not None), None)
 
 
 # ---------------------------------------------------------------------------- the episodes

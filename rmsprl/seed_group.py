@@ -291,9 +291,8 @@ class SeedGroupRunner:
             self._sync(members, envs)
             for m in members:
                 self._write_final_results(m)
-        for r in runs:
-            r.evaluator.close()
         for r, m in zip(runs, members, strict=True):
+            r.evaluator.close()
             summary = run_summary(m.curriculum.rows, r.output_dir, r.teacher.context_dim)
             log.info("%s", summary, extra={"seed": r.seed})
         return {i: m.curriculum.rows for (i, _), m in zip(starts, members, strict=True)}

@@ -56,6 +56,8 @@ ALLOWED = (
     "sys.stderr",
 )
 # Targets whose ``path`` argument names a further callable to look up.
+# Hydra's own keys of a node that it instantiates: not arguments of what it calls.
+HYDRA_KEYS = frozenset({"_target_", "_partial_", "_convert_", "_recursive_", "_args_"})
 _LOOKUPS = ("hydra.utils.get_class", "hydra.utils.get_method", "hydra.utils.get_object")
 
 

@@ -6,6 +6,7 @@ unless it is already set.
 
 from __future__ import annotations
 
+import functools
 import logging
 import re
 from pathlib import Path
@@ -59,6 +60,7 @@ def load_model(xml_path: str | Path) -> mujoco.MjModel:
     return model
 
 
+@functools.cache
 def load_model_env(env_class: type[MujocoEnv]) -> type[MujocoEnv]:
     """``env_class`` with its model compiled by :func:`load_model` (Gymnasium's
     ``_initialize_simulation`` otherwise, the offscreen buffer grown as it grows it)."""
