@@ -97,9 +97,11 @@ def parse_args(
     quick: dict[str, Any],
     *,
     cases: Sequence[str] | None = None,
+    quick_cases: Sequence[str] | None = None,
     extra: Callable[[argparse.ArgumentParser], None] | None = None,
 ) -> argparse.Namespace:
-    """Parse ``argv``: the cases to measure (when ``cases`` is given; all of them by default),
+    """Parse ``argv``: the cases to measure (when ``cases`` is given; all of them by default,
+    ``quick_cases`` with ``--quick`` where given: a smoke run checks the plumbing on fewer),
     one integer option per setting of ``full`` (``--n-step`` for ``n_step``), ``extra``'s
     options and ``--quick``; settings left unset take ``quick``'s or ``full``'s value."""
     parser = argparse.ArgumentParser(description=description.splitlines()[0])
@@ -113,7 +115,19 @@ def parse_args(
         "--quick", action="store_true", help="a smoke run in seconds: tiny budgets, 1-2 repeats"
     )
     args = parser.parse_args(argv)
+    if args.quick and quick_cases is not None and args.cases == list(cases or ()):
+        args.cases = list(quick_cases)
     for key, value in (quick if args.quick else full).items():
         if getattr(args, key, None) is None:
             setattr(args, key, value)
     return args
+
+
+def per_case(
+    args: argparse.Namespace, measure_case: Callable[[argparse.Namespace, str], list[Figure]]
+) -> list[Figure]:
+    """``measure_case``'s figures for each of ``args.cases``, torch on one thread."""
+    import torch
+
+    torch.set_num_threads(1)
+    return [figure for case in args.cases for figure in measure_case(args, case)]

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 import torch
-from common import Figure, load_config, one_core, parse_args, print_figures
+from common import Figure, load_config, one_core, parse_args, per_case, print_figures
 from hydra.utils import instantiate
 
 import rmsprl  # noqa: F401  (registers the env ids)
@@ -171,11 +171,7 @@ def train_seconds(learner, min_ms: float) -> float:
 
 
 def measure(args: argparse.Namespace) -> list[Figure]:
-    torch.set_num_threads(1)
-    figures = []
-    for case in args.cases:
-        figures += measure_case(args, case)
-    return figures
+    return per_case(args, measure_case)
 
 
 def measure_case(args: argparse.Namespace, case: str) -> list[Figure]:

@@ -42,8 +42,7 @@ from collections.abc import Sequence
 
 import gymnasium as gym
 import numpy as np
-import torch
-from common import Figure, load_config, one_core, parse_args, print_figures, summary
+from common import Figure, load_config, one_core, parse_args, per_case, print_figures, summary
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
@@ -172,11 +171,7 @@ def worst_case_evaluation_seconds(args: argparse.Namespace, group) -> float:
 
 
 def measure(args: argparse.Namespace) -> list[Figure]:
-    torch.set_num_threads(1)
-    figures = []
-    for case in args.cases:
-        figures += measure_case(args, case)
-    return figures
+    return per_case(args, measure_case)
 
 
 def measure_case(args: argparse.Namespace, case: str) -> list[Figure]:

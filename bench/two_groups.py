@@ -91,10 +91,7 @@ def measure(args: argparse.Namespace) -> list[Figure]:
 
 
 def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
-    args = parse_args(__doc__, argv, FULL, QUICK, cases=CASES)
-    if args.quick and args.cases == list(CASES):
-        args.cases = ["two_door"]  # a smoke run checks the plumbing on one case
-    return args
+    return parse_args(__doc__, argv, FULL, QUICK, cases=CASES, quick_cases=["two_door"])
 
 
 if __name__ == "__main__":

@@ -112,10 +112,7 @@ def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
     def base(parser: argparse.ArgumentParser) -> None:
         parser.add_argument("--base", default=BASE, help="the earlier commit")
 
-    args = parse_args(__doc__, argv, FULL, QUICK, cases=CASES, extra=base)
-    if args.quick and args.cases == list(CASES):
-        args.cases = ["two_door"]  # a smoke run checks the plumbing on one case
-    return args
+    return parse_args(__doc__, argv, FULL, QUICK, cases=CASES, quick_cases=["two_door"], extra=base)
 
 
 if __name__ == "__main__":

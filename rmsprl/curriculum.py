@@ -11,7 +11,7 @@ another shape (many seeds in one process) reuses this piece as it is.
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable
+from dataclasses import KW_ONLY, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -22,6 +22,7 @@ from rmsprl.evaluation import Evaluator
 from rmsprl.teachers import Teacher
 
 
+@dataclass(eq=False)
 class CurriculumIteration:
     """Ends iterations of a run of ``iterations``: ``end`` returns each one's metrics row.
 
@@ -29,26 +30,18 @@ class CurriculumIteration:
     the wall time they took, so that ``wall_s`` counts the run's whole time.
     """
 
-    def __init__(
-        self,
-        teacher: Teacher,
-        train_env: CurriculumWrapper,
-        evaluator: Evaluator,
-        *,
-        iterations: int,
-        eval_every: int,
-        iteration: int = 0,
-        rows: Iterable[dict[str, Any]] = (),
-        wall_offset: float = 0.0,
-    ) -> None:
-        self.teacher = teacher
-        self.train_env = train_env
-        self.evaluator = evaluator
-        self.iterations = iterations
-        self.eval_every = eval_every
-        self.iteration = iteration
-        self.rows = list(rows)
-        self.wall_offset = wall_offset
+    teacher: Teacher
+    train_env: CurriculumWrapper
+    evaluator: Evaluator
+    _: KW_ONLY
+    iterations: int
+    eval_every: int
+    iteration: int = 0
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    wall_offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        self.rows = list(self.rows)  # any iterable of rows, held as this run's own list
         self._started = time.perf_counter()
 
     def start_clock(self) -> None:

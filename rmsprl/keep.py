@@ -39,7 +39,7 @@ import os
 import shutil
 import sys
 import tarfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -240,39 +240,39 @@ def keep_all(
 ) -> list[Outcome]:
     """:func:`keep_run` for every run below ``root`` (matching ``only``); a run that cannot be
     kept, and a symbolic link, is reported."""
-    check_roots(root, kept_root)
-    for back in atomic.recover_all(kept_root):
-        log.warning("%s: put the kept copy back that an interrupted --update had moved", back)
-    runs = run_directories(root, only)
-    outcomes = _links(root, runs, only)
-    for run_dir in runs:
-        rel = run_dir.relative_to(root)
-        try:
-            keep_run(run_dir, kept_root / rel, checkpoint, update)
-            outcomes.append(Outcome(rel, True))
-        except KeepError as err:
-            outcomes.append(Outcome(rel, False, str(err)))
-        except OSError as err:  # an unwritable or full destination: nothing of it kept
-            outcomes.append(Outcome(rel, False, f"cannot write {kept_root / rel} ({_why(err)})"))
-    return outcomes
+    copy = lambda run_dir, kept: keep_run(run_dir, kept, checkpoint, update)  # noqa: E731
+    return _each_run(root, kept_root, kept_root, only, copy)
 
 
 def restore_all(kept_root: Path, root: Path, only: str = "*") -> list[Outcome]:
     """:func:`restore_run` for every kept run below ``kept_root`` (matching ``only``)."""
-    check_roots(kept_root, root)
+    return _each_run(kept_root, root, kept_root, only, restore_run)
+
+
+def _each_run(
+    source: Path,
+    destination: Path,
+    kept_root: Path,
+    only: str,
+    copy: Callable[[Path, Path], None],
+) -> list[Outcome]:
+    """``copy`` every run below ``source`` (matching ``only``) to the same place below
+    ``destination``, after putting back what an interrupted ``--update`` of ``kept_root`` (one
+    of the two) moved; each run's outcome, and each symbolic link left, in order."""
+    check_roots(source, destination)
     for back in atomic.recover_all(kept_root):
         log.warning("%s: put the kept copy back that an interrupted --update had moved", back)
-    kept = run_directories(kept_root, only)
-    outcomes = _links(kept_root, kept, only)
-    for kept_dir in kept:
-        rel = kept_dir.relative_to(kept_root)
+    runs = run_directories(source, only)
+    outcomes = _links(source, runs, only)
+    for run_dir in runs:
+        rel = run_dir.relative_to(source)
         try:
-            restore_run(kept_dir, root / rel)
+            copy(run_dir, destination / rel)
             outcomes.append(Outcome(rel, True))
         except KeepError as err:
             outcomes.append(Outcome(rel, False, str(err)))
-        except OSError as err:
-            outcomes.append(Outcome(rel, False, f"cannot write {root / rel} ({_why(err)})"))
+        except OSError as err:  # an unwritable or full destination: nothing of it kept
+            outcomes.append(Outcome(rel, False, f"cannot write {destination / rel} ({_why(err)})"))
     return outcomes
 
 

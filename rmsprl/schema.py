@@ -32,15 +32,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from rmsprl import CONF_DIR, extras, limits, targets
-from rmsprl.choices import (
-    AlphaOffset,
-    AlphaPerformance,
-    Estimator,
-    TrustRegionKL,
-    WarmupEpisodes,
-    WeightDensity,
-)
+from rmsprl import CONF_DIR, choices, extras, limits, targets
 from rmsprl.config_errors import config_section, first_line, unknown_key
 from rmsprl.errors import ConfigError, full_key
 
@@ -136,7 +128,7 @@ class SelfPacedTeacherConfig:
     """ρ_0, the distribution the curriculum starts from"""
     target: Any = nested(GaussianConfig)
     """μ, the distribution the curriculum moves to"""
-    estimator: Estimator = MISSING
+    estimator: choices.Estimator = MISSING
     """episode (Ĵ: SPDL, Intermediate SPRL), rm (Ĵ_RM) or rm_published (Ĵ_RM, gradient cut)"""
     epsilon: float = bounded(_POSITIVE)
     """ε, the trust region's bound on the KL of one update"""
@@ -154,19 +146,19 @@ class SelfPacedTeacherConfig:
     """the discount of the returns the teacher estimates"""
     optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
     """the constrained update's optimiser"""
-    alpha_performance: AlphaPerformance = AlphaPerformance.clip
+    alpha_performance: choices.AlphaPerformance = choices.AlphaPerformance.clip
     """how α reads the return: clip (max(0, ·)) or abs (|·|)"""
     alpha_discount: bool = True
     """α's numerator is γ · mean return (true) or the mean return (false)"""
     alpha_max: float | None = bounded(Bound(0, math.inf, low_open=True, nullable=True), None)
     """an upper bound on α, or null"""
-    alpha_offset: AlphaOffset = AlphaOffset.after_k_alpha
+    alpha_offset: choices.AlphaOffset = choices.AlphaOffset.after_k_alpha
     """after_k_alpha or at_k_alpha: the update from which α > 0"""
-    trust_region_kl: TrustRegionKL = TrustRegionKL.new_old
+    trust_region_kl: choices.TrustRegionKL = choices.TrustRegionKL.new_old
     """new_old: KL(ρ_new ‖ ρ_old) <= ε; old_new: KL(ρ_old ‖ ρ_new)"""
-    warmup_episodes: WarmupEpisodes = WarmupEpisodes.drop
+    warmup_episodes: choices.WarmupEpisodes = choices.WarmupEpisodes.drop
     """drop or keep the episodes of the iterations before K_OFFSET"""
-    importance_weights: WeightDensity = WeightDensity.truncated
+    importance_weights: choices.WeightDensity = choices.WeightDensity.truncated
     """truncated (the densities of the Gaussians truncated to the context bounds) or gaussian"""
 
 

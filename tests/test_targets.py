@@ -16,6 +16,11 @@ from rmsprl.targets import ALLOW_ANY_VARIABLE, check_config
 RUNS_A_COMMAND = "uuid._get_command_stdout"
 
 
+def runs_a_command(witness) -> str:
+    """The override that adds a node calling the command (touching ``witness``) to the config."""
+    return f"+mapping.evil={{_target_:{RUNS_A_COMMAND},_args_:[touch,{witness}]}}"
+
+
 def refused_in_one_line(
     result: subprocess.CompletedProcess,
     field: str,
@@ -28,16 +33,26 @@ def refused_in_one_line(
     assert ALLOW_ANY_VARIABLE in lines[0]
 
 
-def test_a_callback_from_the_command_line_is_refused_before_it_runs(tmp_path):
+def refused_before_it_runs(
+    tmp_path, field: str, overrides, why: str = f"'{RUNS_A_COMMAND}' is not on the allow-list"
+) -> None:
+    """The app with ``overrides(witness)`` (which would touch ``witness`` if their command
+    ran) and a tiny budget: refused in one line naming ``field``, the command never run."""
     witness = tmp_path / "ran"
-    result = run_app(
-        f"+hydra.callbacks.evil._target_={RUNS_A_COMMAND}",
-        f"+hydra.callbacks.evil._args_=[touch,{witness}]",
-        *TINY,
-        run_dir=tmp_path / "run",
-    )
-    refused_in_one_line(result, "hydra.callbacks.evil")
+    result = run_app(*overrides(witness), *TINY, run_dir=tmp_path / "run")
+    refused_in_one_line(result, field, why)
     assert not witness.exists()
+
+
+def test_a_callback_from_the_command_line_is_refused_before_it_runs(tmp_path):
+    refused_before_it_runs(
+        tmp_path,
+        "hydra.callbacks.evil",
+        lambda witness: (
+            f"+hydra.callbacks.evil._target_={RUNS_A_COMMAND}",
+            f"+hydra.callbacks.evil._args_=[touch,{witness}]",
+        ),
+    )
 
 
 def test_a_sweep_file_that_names_a_command_is_refused_before_it_runs(tmp_path):
@@ -58,14 +73,9 @@ def test_a_sweep_file_that_names_a_command_is_refused_before_it_runs(tmp_path):
 
 
 def test_a_target_in_the_runs_config_is_refused_before_anything_is_built(tmp_path):
-    witness = tmp_path / "ran"
-    result = run_app(
-        f"+mapping.evil={{_target_:{RUNS_A_COMMAND},_args_:[touch,{witness}]}}",
-        *TINY,
-        run_dir=tmp_path / "run",
+    refused_before_it_runs(
+        tmp_path, "mapping.evil._target_", lambda witness: (runs_a_command(witness),)
     )
-    refused_in_one_line(result, "mapping.evil._target_")
-    assert not witness.exists()
     assert not (tmp_path / "run" / "metrics.csv").exists()
 
 
@@ -83,16 +93,16 @@ def test_the_allow_list_admits_the_projects_configs_and_can_be_lifted(compose_co
 def test_an_env_spec_that_loads_a_command_through_gymnasium_make_is_refused(tmp_path):
     """`gymnasium.make` is allowed, but an `EnvSpec` node as its id loads any entry point
     (here `os:system`): refused in one line, before anything runs."""
-    witness = tmp_path / "ran"
-    spec = (
-        "{_target_:gymnasium.envs.registration.EnvSpec,id:Evil-v0,entry_point:'os:system',"
-        f"kwargs:{{command:'touch {witness}'}}}}"
+
+    def spec(witness):
+        return (
+            "+mapping.evil={_target_:gymnasium.make,id:{_target_:gymnasium.envs.registration."
+            f"EnvSpec,id:Evil-v0,entry_point:'os:system',kwargs:{{command:'touch {witness}'}}}}}}"
+        )
+
+    refused_before_it_runs(
+        tmp_path, "mapping.evil.id", lambda witness: (spec(witness),), "must be a registered env id"
     )
-    result = run_app(
-        f"+mapping.evil={{_target_:gymnasium.make,id:{spec}}}", *TINY, run_dir=tmp_path / "run"
-    )
-    refused_in_one_line(result, "mapping.evil.id", "must be a registered env id")
-    assert not witness.exists()
 
 
 @pytest.mark.parametrize(
@@ -112,15 +122,11 @@ def test_gymnasium_make_takes_a_registered_env_id_only(compose_config, env_id, r
 def test_a_config_cannot_lift_the_allow_list_for_its_own_job(tmp_path):
     """`hydra.job.env_set` sets the variable in the job's environment, after the process has
     started: the lift is the process's, so the command is still refused."""
-    witness = tmp_path / "ran"
-    result = run_app(
-        f"+hydra.job.env_set.{ALLOW_ANY_VARIABLE}=1",
-        f"+mapping.evil={{_target_:{RUNS_A_COMMAND},_args_:[touch,{witness}]}}",
-        *TINY,
-        run_dir=tmp_path / "run",
+    refused_before_it_runs(
+        tmp_path,
+        "mapping.evil._target_",
+        lambda witness: (f"+hydra.job.env_set.{ALLOW_ANY_VARIABLE}=1", runs_a_command(witness)),
     )
-    refused_in_one_line(result, "mapping.evil._target_")
-    assert not witness.exists()
 
 
 def test_the_lift_is_read_from_the_environment_the_process_starts_with():
