@@ -17,6 +17,8 @@ import shutil
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
+from rmsprl import signals
+
 # The prefix of every temporary file or directory of a run directory.
 INCOMPLETE_PREFIX = ".incomplete-"
 # The prefix of a directory's old content while its new content takes its place.
@@ -87,7 +89,15 @@ def replacing(path: Path) -> Iterator[Path]:
     (:func:`replaced_path`) and removed once the new one is in place, so a kill in between
     leaves the old content whole, which :func:`recover` puts back (the callers that replace
     directories, :mod:`rmsprl.keep`, recover before they look at ``path``).
+
+    A scheduler's warning signal that comes meanwhile is delivered once ``path`` is in place
+    (:func:`rmsprl.signals.deferred`): submitit's handler exits the job from where it lands.
     """
+    with signals.deferred():
+        yield from _replacing(path)
+
+
+def _replacing(path: Path) -> Iterator[Path]:
     tmp = temporary_path(path)
     _remove(tmp)
     aside = False
