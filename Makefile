@@ -79,7 +79,7 @@ CASE ?= two_door
 # tables: where Tables 1–3 (rendered from conf/) are written.
 RESULTS ?= results
 
-.PHONY: help install run test test-slow lint format clean sweeps sweep-report $(SWEEP_TARGETS) \
+.PHONY: help install run test test-slow slurm-up slurm-down slurm-test lint format clean sweeps sweep-report $(SWEEP_TARGETS) \
 	check-mapping tables table1 table2 table3 bench $(EXPERIMENTS) figures report \
 	learner-equivalence
 
@@ -87,6 +87,8 @@ help:
 	@echo "make run ARGS='case=two_door teacher=rm_sprl budget=quick'   one curriculum run"
 	@echo "make test        the test suite (CI; slow tests excluded)"
 	@echo "make test-slow   only the slow tests"
+	@echo "make slurm-test  a one-node Slurm on this machine, the tests marked slurm against it"
+	@echo "make slurm-up / make slurm-down   start / stop that cluster (SLURM_CONF=.slurm/slurm.conf)"
 	@echo "make lint        ruff lint and format check"
 	@echo "make format      ruff format and autofix"
 	@echo "make sweeps      list the grid searches (make sweep-<name> BUDGET= LAUNCHER= SEEDS=)"
@@ -119,11 +121,28 @@ TEST_EXTRAS := $(if $(findstring sbx,$(EXTRAS)),$(EXTRAS),$(EXTRAS),sbx)
 
 test:
 	@$(MAKE) --no-print-directory install EXTRAS=$(TEST_EXTRAS)
-	$(BIN)/python -m pytest -m "not slow" $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -m "not slow and not slurm" $(PYTEST_ARGS)
 
 test-slow:
 	@$(MAKE) --no-print-directory install EXTRAS=$(TEST_EXTRAS)
 	$(BIN)/python -m pytest -m slow $(PYTEST_ARGS)
+
+# A one-node Slurm on this machine (cluster/local_slurm.py, as root: Debian's slurm-wlm, munge,
+# mariadb-server and slurmdbd installed where missing; config and logs in .slurm/). slurm-test
+# brings it up, runs the tests marked slurm against it and brings it down, whatever they did.
+SLURM_CONF_FILE := $(CURDIR)/.slurm/slurm.conf
+
+slurm-up:
+	$(PYTHON) cluster/local_slurm.py up
+
+slurm-down:
+	$(PYTHON) cluster/local_slurm.py down
+
+slurm-test:
+	@$(MAKE) --no-print-directory install EXTRAS=$(TEST_EXTRAS)
+	@$(PYTHON) cluster/local_slurm.py up || { $(PYTHON) cluster/local_slurm.py down; exit 1; }; \
+	SLURM_CONF=$(SLURM_CONF_FILE) $(BIN)/python -m pytest -m slurm tests/test_slurm.py $(PYTEST_ARGS); \
+	rc=$$?; $(PYTHON) cluster/local_slurm.py down; exit $$rc
 
 lint: install
 	$(BIN)/ruff check .
