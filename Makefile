@@ -30,6 +30,7 @@ UNLESS_CONFIRMED = ; rc=$$?; if [ $$rc -eq 3 ]; then exit 0; elif [ $$rc -ne 0 ]
 # submitit_local, slurm (conf/hydra/launcher/slurm.yaml), or seed_groups: the seeds of each
 # setting trained in one process, in lockstep (learner=batched_sac, JAX: the sbx extra;
 # GROUP_JOBS groups at once). Its runs are learner=batched_sac runs, kept apart from SB3's.
+# seed_groups_slurm: each seed group as one Slurm job (docs/cluster.md; PARTITION etc. below).
 LAUNCHER ?= local
 HYDRA_LAUNCHER = $(if $(filter local,$(LAUNCHER)),basic,$(LAUNCHER))
 # basic (Hydra's), optuna_grid (Optuna's grid sampler, conf/hydra/sweeper/optuna_grid.yaml), or
@@ -61,6 +62,7 @@ LAUNCHER_ARGS_seed_groups = learner=batched_sac hydra.launcher.n_jobs=$(GROUP_JO
 LAUNCHER_ARGS_slurm = hydra.launcher.partition=$(PARTITION) hydra.launcher.timeout_min=$(TIME_MIN) \
 	hydra.launcher.cpus_per_task=$(CPUS) hydra.launcher.mem_gb=$(MEM_GB)
 LAUNCHER_ARGS_submitit_slurm = $(LAUNCHER_ARGS_slurm)
+LAUNCHER_ARGS_seed_groups_slurm = learner=batched_sac $(LAUNCHER_ARGS_slurm)
 SWEEPER_ARGS_tpe = hydra.sweeper.n_trials=$(TRIALS)
 
 # Figures 2-5, Tables 4-5 and the published-variant comparison, from runs (methods x seeds 1..SEEDS

@@ -33,6 +33,7 @@ LAUNCHERS = {
     "seed_groups": "the seeds of each setting in one process, in lockstep (learner=batched_sac)",
     "submitit_local": "jobs as local submitit processes",
     "slurm": "jobs on a Slurm cluster (conf/hydra/launcher/slurm.yaml)",
+    "seed_groups_slurm": "each seed group as one Slurm job (learner=batched_sac, docs/cluster.md)",
 }
 SWEEPERS = {
     "basic": "every combination of the comma-separated values (Hydra's default)",

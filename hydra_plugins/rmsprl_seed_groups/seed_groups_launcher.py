@@ -48,6 +48,8 @@ ConfigStore.instance().store(
 
 
 class SeedGroupsLauncher(Launcher):
+    name = "seed_groups"
+
     def __init__(self, n_jobs: int = 1, max_seeds: int = 10, pin_cores: bool = True) -> None:
         for name, value in (("n_jobs", n_jobs), ("max_seeds", max_seeds)):
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
@@ -75,6 +77,19 @@ class SeedGroupsLauncher(Launcher):
     def launch(
         self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int
     ) -> Sequence[JobReturn]:
+        configs, groups = self._groups(job_overrides, initial_job_idx)
+        args = [[configs[i] for i in group] for group in groups]
+        results = self._run_groups(args)
+        returns: list[Any] = [None] * len(configs)
+        for group, group_returns in zip(groups, results, strict=True):
+            for i, ret in zip(group, group_returns, strict=True):
+                returns[i] = ret
+        return returns
+
+    def _groups(
+        self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int
+    ) -> tuple[list[DictConfig], list[list[int]]]:
+        """The jobs' sweep configs, and the groups they run in (indices into the configs)."""
         from rmsprl import seed_group_jobs
 
         assert self.config is not None and self.hydra_context is not None
@@ -89,26 +104,23 @@ class SeedGroupsLauncher(Launcher):
                 cfg.hydra.job.num = idx
             configs.append(cfg)
         groups = seed_group_jobs.group_jobs(configs, self.max_seeds)
-        log.info("seed_groups is launching %d jobs as %d groups", len(configs), len(groups))
+        log.info("%s is launching %d jobs as %d groups", self.name, len(configs), len(groups))
         for group in groups:
             seeds = [str(configs[i].seed) for i in group]
             first = " ".join(filter_overrides(job_overrides[group[0]]))
             log.info("\t%s : seeds %s", first, ", ".join(seeds))
-        args = [([configs[i] for i in group],) for group in groups]
-        if self.n_jobs == 1:
-            results = [self._run(*a, Singleton.get_state()) for a in args]
-        else:
-            from joblib import Parallel, delayed
+        return configs, groups
 
-            state = Singleton.get_state()
-            results = Parallel(n_jobs=self.n_jobs, backend="loky")(
-                delayed(self._run)(*a, state, self.pin_cores, os.getpid()) for a in args
-            )
-        returns: list[Any] = [None] * len(configs)
-        for group, group_returns in zip(groups, results, strict=True):
-            for i, ret in zip(group, group_returns, strict=True):
-                returns[i] = ret
-        return returns
+    def _run_groups(self, groups: list[list[DictConfig]]) -> list[list[JobReturn]]:
+        """Run each group (its jobs' configs); each group's job returns, in order."""
+        if self.n_jobs == 1:
+            return [self._run(g, Singleton.get_state()) for g in groups]
+        from joblib import Parallel, delayed
+
+        state = Singleton.get_state()
+        return Parallel(n_jobs=self.n_jobs, backend="loky")(
+            delayed(self._run)(g, state, self.pin_cores, os.getpid()) for g in groups
+        )
 
     def _run(
         self,
