@@ -30,6 +30,7 @@ UNLESS_CONFIRMED = ; rc=$$?; if [ $$rc -eq 3 ]; then exit 0; elif [ $$rc -ne 0 ]
 # submitit_local, slurm (conf/hydra/launcher/slurm.yaml), or seed_groups: the seeds of each
 # setting trained in one process, in lockstep (learner=batched_sac, JAX: the sbx extra;
 # GROUP_JOBS groups at once). Its runs are learner=batched_sac runs, kept apart from SB3's.
+# seed_groups_slurm: each seed group as one Slurm job (docs/cluster.md; PARTITION etc. below).
 LAUNCHER ?= local
 HYDRA_LAUNCHER = $(if $(filter local,$(LAUNCHER)),basic,$(LAUNCHER))
 # basic (Hydra's), optuna_grid (Optuna's grid sampler, conf/hydra/sweeper/optuna_grid.yaml), or
@@ -61,6 +62,7 @@ LAUNCHER_ARGS_seed_groups = learner=batched_sac hydra.launcher.n_jobs=$(GROUP_JO
 LAUNCHER_ARGS_slurm = hydra.launcher.partition=$(PARTITION) hydra.launcher.timeout_min=$(TIME_MIN) \
 	hydra.launcher.cpus_per_task=$(CPUS) hydra.launcher.mem_gb=$(MEM_GB)
 LAUNCHER_ARGS_submitit_slurm = $(LAUNCHER_ARGS_slurm)
+LAUNCHER_ARGS_seed_groups_slurm = learner=batched_sac $(LAUNCHER_ARGS_slurm)
 SWEEPER_ARGS_tpe = hydra.sweeper.n_trials=$(TRIALS)
 
 # Figures 2-5, Tables 4-5 and the published-variant comparison, from runs (methods x seeds 1..SEEDS
@@ -79,7 +81,7 @@ CASE ?= two_door
 # tables: where Tables 1–3 (rendered from conf/) are written.
 RESULTS ?= results
 
-.PHONY: help install run test test-slow lint format clean sweeps sweep-report $(SWEEP_TARGETS) \
+.PHONY: help install run test test-slow slurm-up slurm-down slurm-test lint format clean sweeps sweep-report $(SWEEP_TARGETS) \
 	check-mapping tables table1 table2 table3 bench $(EXPERIMENTS) figures report \
 	learner-equivalence
 
@@ -87,6 +89,8 @@ help:
 	@echo "make run ARGS='case=two_door teacher=rm_sprl budget=quick'   one curriculum run"
 	@echo "make test        the test suite (CI; slow tests excluded)"
 	@echo "make test-slow   only the slow tests"
+	@echo "make slurm-test  a one-node Slurm on this machine, the tests marked slurm against it"
+	@echo "make slurm-up / make slurm-down   start / stop that cluster (SLURM_CONF=.slurm/slurm.conf)"
 	@echo "make lint        ruff lint and format check"
 	@echo "make format      ruff format and autofix"
 	@echo "make sweeps      list the grid searches (make sweep-<name> BUDGET= LAUNCHER= SEEDS=)"
@@ -119,11 +123,28 @@ TEST_EXTRAS := $(if $(findstring sbx,$(EXTRAS)),$(EXTRAS),$(EXTRAS),sbx)
 
 test:
 	@$(MAKE) --no-print-directory install EXTRAS=$(TEST_EXTRAS)
-	$(BIN)/python -m pytest -m "not slow" $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -m "not slow and not slurm" $(PYTEST_ARGS)
 
 test-slow:
 	@$(MAKE) --no-print-directory install EXTRAS=$(TEST_EXTRAS)
 	$(BIN)/python -m pytest -m slow $(PYTEST_ARGS)
+
+# A one-node Slurm on this machine (cluster/local_slurm.py, as root: Debian's slurm-wlm, munge,
+# mariadb-server and slurmdbd installed where missing; config and logs in .slurm/). slurm-test
+# brings it up, runs the tests marked slurm against it and brings it down, whatever they did.
+SLURM_CONF_FILE := $(CURDIR)/.slurm/slurm.conf
+
+slurm-up:
+	$(PYTHON) cluster/local_slurm.py up
+
+slurm-down:
+	$(PYTHON) cluster/local_slurm.py down
+
+slurm-test:
+	@$(MAKE) --no-print-directory install EXTRAS=$(TEST_EXTRAS)
+	@$(PYTHON) cluster/local_slurm.py up || { $(PYTHON) cluster/local_slurm.py down; exit 1; }; \
+	SLURM_CONF=$(SLURM_CONF_FILE) $(BIN)/python -m pytest -m slurm tests/test_slurm.py $(PYTEST_ARGS); \
+	rc=$$?; $(PYTHON) cluster/local_slurm.py down; exit $$rc
 
 lint: install
 	$(BIN)/ruff check .
