@@ -27,13 +27,17 @@ from typing import Any
 
 from rmsprl import atomic
 from rmsprl.errors import ConfigError
-from rmsprl.run_files import CHECKPOINT_PREFIX, CHECKPOINTS_DIR, checkpoint_directories
+from rmsprl.run_files import (
+    CHECKPOINT_PREFIX,
+    CHECKPOINTS_DIR,
+    LEARNER_FILE,
+    MANIFEST_FILE,
+    REPLAY_BUFFER_FILE,
+    STATE_FILE,
+    checkpoint_directories,
+)
 
 FORMAT_VERSION = 2
-LEARNER_FILE = "learner.zip"
-REPLAY_BUFFER_FILE = "replay_buffer.pkl"
-STATE_FILE = "state.pkl"
-MANIFEST_FILE = "manifest.json"
 DATA_FILES = (LEARNER_FILE, REPLAY_BUFFER_FILE, STATE_FILE)
 _DELETE_HINT = "delete this checkpoint directory to resume from the one before"
 

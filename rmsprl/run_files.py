@@ -45,6 +45,18 @@ PRUNED_FILE = "pruned.json"  # a tuning study stopped this run early (rmsprl.tun
 TRACKING_FILE = "tracking.json"  # the run's MLflow / W&B run, continued on resume (rmsprl.tracking)
 CHECKPOINTS_DIR = "checkpoints"  # rmsprl.checkpoint: iteration_<k>/ each
 CHECKPOINT_PREFIX = "iteration_"
+# A checkpoint directory's files (rmsprl.checkpoint).
+LEARNER_FILE = "learner.zip"
+REPLAY_BUFFER_FILE = "replay_buffer.pkl"
+STATE_FILE = "state.pkl"
+MANIFEST_FILE = "manifest.json"  # written last: the checkpoint is complete
+# A tuning study's files in its sweep directory (rmsprl.tuning).
+TUNING_DIR = "tuning"  # <sweep dir>/tuning/<study>/: trials.csv, report/
+TRIALS_FILE = "trials.csv"
+# Its trials' user attributes in the study (rmsprl.tuning writes them, a resumed study and the
+# study's report read them back).
+RUN_DIRS, ENV_STEPS, SAME_AS, ERROR = "run_dirs", "env_steps", "same_as", "error"
+ROUND_START = "round_start"  # each run's env steps when the trial's current rung was launched
 HYDRA_DIR = ".hydra"  # config.yaml, hydra.yaml, overrides.yaml (rmsprl.hydra_run)
 TENSORBOARD_DIR = "tensorboard"  # SB3's logger's events
 LOG_SUFFIX = ".log"  # <job name>.log (rmsprl.hydra_run)

@@ -63,8 +63,15 @@ from rmsprl.analysis.sweep_report import (
 from rmsprl.errors import ConfigError
 from rmsprl.run_files import (
     BASE_COLUMNS,
+    ENV_STEPS,
+    ERROR,
     METRICS_FILE,
+    ROUND_START,
     RUN_CONFIG_FILE,
+    RUN_DIRS,
+    SAME_AS,
+    TRIALS_FILE,
+    TUNING_DIR,
     expected_iterations,
     read_marker,
     read_metrics,
@@ -77,11 +84,6 @@ log = logging.getLogger(__name__)
 
 SEED_KEY = "seed"
 ITERATIONS_KEY = "runner.iterations"
-TUNING_DIR = "tuning"  # <sweep dir>/tuning/<study>/: trials.csv, report/
-TRIALS_FILE = "trials.csv"
-# The trial's user attributes in the study (what a resumed study reads back).
-RUN_DIRS, ENV_STEPS, SAME_AS, ERROR = "run_dirs", "env_steps", "same_as", "error"
-ROUND_START = "round_start"  # each run's env steps when the trial's current rung was launched
 
 
 class TuningError(ConfigError):

@@ -14,6 +14,7 @@ from rmsprl import CONF_DIR as CONF  # noqa: F401  (the tests import it from her
 from rmsprl import schema
 
 REPO = Path(__file__).resolve().parent.parent
+SWEEPS = REPO / "sweeps"
 
 # A budget far below `quick`: a few hundred env steps, for smoke runs of the whole app.
 TINY = [
@@ -92,6 +93,35 @@ def resumed_after_interruption(overrides: list[str], run_dir: Path, iteration: i
     with pytest.raises(KeyboardInterrupt):
         runner.run(writers=interrupt_after(iteration))
     return build_runner(compose_overrides(*overrides), run_dir).run()
+
+
+def sweep_command(sweep_dir: Path, *overrides: str, name: str = "two_door_rm_sprl") -> list[str]:
+    """``python -m rmsprl -m`` of ``sweeps/<name>.yaml`` into ``sweep_dir``."""
+    return [
+        sys.executable,
+        "-m",
+        "rmsprl",
+        "-m",
+        "--config-dir",
+        str(SWEEPS),
+        "--config-name",
+        name,
+        f"hydra.sweep.dir={sweep_dir}",
+        *overrides,
+    ]
+
+
+def run_sweep(
+    sweep_dir: Path, *overrides: str, name: str = "two_door_rm_sprl", timeout: float = 600
+) -> subprocess.CompletedProcess:
+    """The sweep of :func:`sweep_command`, to its end."""
+    return subprocess.run(
+        sweep_command(sweep_dir, *overrides, name=name),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def run_app(*overrides: str, run_dir: Path) -> subprocess.CompletedProcess:

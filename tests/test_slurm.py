@@ -6,21 +6,20 @@ every run is a quick-budget run of a few iterations."""
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pandas as pd
 import pytest
-from conftest import metrics_rows
+from conftest import metrics_rows, run_sweep, sweep_command
 from test_sweeps import ONE_VALUE
+from test_tuning import TINY_TUNING
 
 from rmsprl.analysis.sweep_report import main as report
 
 pytestmark = pytest.mark.slurm
 
 REPO = Path(__file__).resolve().parent.parent
-SWEEPS = REPO / "sweeps"
 SLURM_CONF = Path(os.environ.get("SLURM_CONF", REPO / ".slurm" / "slurm.conf"))
 
 # One setting of the two-door RM-guided SPRL sweep, each dimension fixed by a one-value sweep.
@@ -37,8 +36,9 @@ SETTING = [
 SHORT = [*SETTING, "runner.iterations=2", "runner.eval_every=1"]
 # The preempted runs: long enough to be interrupted after a checkpoint, compared with the
 # first rows of one uninterrupted run of LONG iterations (a run's rows do not depend on how
-# many iterations follow, tests/test_resume.py).
-LONG, MEDIUM = 100, 30
+# many iterations follow, tests/test_resume.py). LONG iterations take about 150 s here (0.35 s
+# each), more than one 2-minute allocation can hold.
+LONG, MEDIUM = 400, 30
 EVERY = ["runner.eval_every=10"]
 SLURM = ["hydra/launcher=slurm", "hydra.launcher.timeout_min=10", "hydra.launcher.mem_gb=1"]
 
@@ -56,31 +56,6 @@ def cluster():
 def slurm(*cmd: str) -> str:
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=30, check=True)
     return result.stdout
-
-
-def sweep_command(sweep_dir: Path, *overrides: str) -> list[str]:
-    return [
-        sys.executable,
-        "-m",
-        "rmsprl",
-        "-m",
-        "--config-dir",
-        str(SWEEPS),
-        "--config-name",
-        "two_door_rm_sprl",
-        f"hydra.sweep.dir={sweep_dir}",
-        *overrides,
-    ]
-
-
-def run_sweep(sweep_dir: Path, *overrides: str, timeout: float = 600):
-    return subprocess.run(
-        sweep_command(sweep_dir, *overrides),
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-    )
 
 
 def start_sweep(sweep_dir: Path, *overrides: str) -> subprocess.Popen:
@@ -109,7 +84,7 @@ def states(job: str, duplicates: bool = False) -> list[str]:
     out = slurm(
         "sacct", "-X", "-n", "-P", "-o", "State", "-j", job, *(["-D"] if duplicates else [])
     )
-    return [s.split()[0] for s in out.split()]
+    return [line.split()[0] for line in out.splitlines() if line.strip()]  # "CANCELLED by 0"
 
 
 def accounted(jobs: list[str], state: str, timeout: float = 60) -> dict[str, list[str]]:
@@ -155,6 +130,15 @@ def finish_releasing(proc: subprocess.Popen, timeout: float = 600) -> str:
     return proc.stdout.read()
 
 
+def finished_with_the_same_rows(on_slurm: Path, local: Path) -> None:
+    """The two sweeps ran the same three jobs, each Slurm one finished with the local rows."""
+    runs, expected = job_dirs(on_slurm), job_dirs(local)
+    assert len(runs) == 3 and runs.keys() == expected.keys()
+    for name, run in runs.items():
+        assert (run / "finished.json").is_file()
+        assert metrics_rows(run) == metrics_rows(expected[name])
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> list[dict]:
     """The rows of the uninterrupted run of LONG iterations, with the local launcher."""
@@ -170,11 +154,7 @@ def test_a_three_seed_sweep_runs_as_three_jobs_with_the_local_launchers_rows(tmp
     result = run_sweep(on_slurm, *SHORT, "seed=1,2,3", *SLURM)
     assert result.returncode == 0, result.stderr[-3000:]
     assert run_sweep(local, *SHORT, "seed=1,2,3").returncode == 0
-    runs, expected = job_dirs(on_slurm), job_dirs(local)
-    assert len(runs) == 3 and runs.keys() == expected.keys()
-    for name, run in runs.items():
-        assert (run / "finished.json").is_file()
-        assert metrics_rows(run) == metrics_rows(expected[name])
+    finished_with_the_same_rows(on_slurm, local)
     jobs = slurm_jobs(on_slurm)
     assert len(jobs) == 3
     assert accounted(jobs, "COMPLETED") == {j: ["COMPLETED"] for j in jobs}
@@ -190,11 +170,7 @@ def test_a_seed_group_is_one_slurm_job(tmp_path):
     )
     assert result.returncode == 0, result.stderr[-3000:]
     assert run_sweep(local, *group, "hydra/launcher=seed_groups").returncode == 0
-    runs, expected = job_dirs(on_slurm), job_dirs(local)
-    assert len(runs) == 3 and runs.keys() == expected.keys()
-    for name, run in runs.items():
-        assert (run / "finished.json").is_file()
-        assert metrics_rows(run) == metrics_rows(expected[name])
+    finished_with_the_same_rows(on_slurm, local)
     [job] = slurm_jobs(on_slurm)  # the three seeds in one job
     assert accounted([job], "COMPLETED") == {job: ["COMPLETED"]}
 
@@ -216,7 +192,8 @@ def test_a_requeued_job_resumes_from_its_checkpoint_to_the_uninterrupted_rows(tm
 
 def test_a_job_at_its_time_limit_is_requeued_by_submitit_and_resumes(tmp_path, reference):
     """A 2-minute limit, submitit's USR2 30 s before it (Slurm sends it up to a minute
-    earlier): the run of LONG iterations needs more than one allocation."""
+    earlier, so an allocation may hold as little as 20 s of training): the run of LONG
+    iterations needs two or more allocations, at most ten."""
     sweep_dir = tmp_path / "sweep"
     proc = start_sweep(
         sweep_dir,
@@ -227,12 +204,15 @@ def test_a_job_at_its_time_limit_is_requeued_by_submitit_and_resumes(tmp_path, r
         *SLURM,
         "hydra.launcher.timeout_min=2",
         "hydra.launcher.signal_delay_s=30",
+        "hydra.launcher.max_num_timeout=10",
     )
-    out = finish_releasing(proc, timeout=900)
+    out = finish_releasing(proc, timeout=1500)
     assert proc.returncode == 0, out[-3000:]
     [job] = slurm_jobs(sweep_dir)
     log = "".join(p.read_text() for p in (sweep_dir / ".submitit" / job).glob("*_log.*"))
-    assert "Caught signal SIGUSR2" in log and "timed-out" in log
+    assert "Caught signal SIGUSR2" in log and "timed-out" in log, (
+        f"no time limit reached: {LONG} iterations fit in one allocation on this machine"
+    )
     assert "Requeued job" in log
     [run] = job_dirs(sweep_dir).values()
     assert "resuming from" in (run / "rmsprl.log").read_text()
@@ -251,9 +231,10 @@ def test_a_cancelled_job_is_reported_incomplete_and_a_rerun_finishes_it(
     out = finish_releasing(proc)
     assert proc.returncode != 0, out[-3000:]  # the sweep says a job did not finish
     assert accounted([job], "CANCELLED")[job][-1] == "CANCELLED"
-    assert report([str(sweep_dir)]) == 0
+    assert report([str(sweep_dir)]) == 2  # nothing finished to rank yet
     printed = capsys.readouterr().out
     assert "1 jobs, 0 finished, 0 failed, 1 incomplete" in printed, printed
+    assert "incomplete: " in printed
     again = run_sweep(sweep_dir, *overrides)
     assert again.returncode == 0, again.stderr[-3000:]
     [run] = job_dirs(sweep_dir).values()
@@ -263,22 +244,7 @@ def test_a_cancelled_job_is_reported_incomplete_and_a_rerun_finishes_it(
     assert "1 jobs, 1 finished, 0 failed, 0 incomplete" in capsys.readouterr().out
 
 
-TUNING = [
-    "hydra/sweeper=tpe",
-    "teacher.epsilon=0.05,0.1",
-    "teacher.zeta=0.96,1.2",
-    "seed=range(1,3)",
-    *(f"{k}=choice({v})" for k, v in ONE_VALUE.items()),
-    "runner.n_step=choice(200)",
-    "runner.progress_bar=false",
-    "runner.iterations=4",
-    "runner.eval_every=1",
-    "evaluation.episodes=4",
-    "learner.learning_starts=100",
-    "hydra.sweeper.rungs=[0.5]",
-    "hydra.sweeper.pruner.n_startup_trials=1",
-    "hydra.sweeper.sampler.n_startup_trials=2",
-]
+TUNING = ["hydra/sweeper=tpe", *TINY_TUNING, "runner.progress_bar=false"]
 
 
 def test_the_tuners_trials_run_as_slurm_jobs_and_the_study_survives_a_killed_sweeper(tmp_path):

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import CONF, TINY
+from conftest import CONF, REPO, SWEEPS, TINY, run_sweep
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import OmegaConf
@@ -19,9 +19,6 @@ from omegaconf import OmegaConf
 from rmsprl.analysis.stats import normalized_area, settled_at
 from rmsprl.analysis.sweep_report import Criterion, load_sweep, main, rank_settings
 from rmsprl.run_files import write_marker
-
-REPO = Path(__file__).resolve().parent.parent
-SWEEPS = REPO / "sweeps"
 
 # Supplement B.1 (SPEC §4): the self-paced grid every case shares, K_OFFSET and ζ per case,
 # and the GoalGAN and ALP-GMM grids.
@@ -159,27 +156,6 @@ def job_names(grid: dict[str, list[str]], fixed: dict[str, str]) -> set[str]:
     for key, values in grid.items():
         names = [n | {key: v} for n in names for v in values]
     return {",".join(sorted(f"{k}={v}" for k, v in n.items())) for n in names}
-
-
-def run_sweep(sweep_dir: Path, *overrides: str, name: str = "two_door_rm_sprl"):
-    return subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "rmsprl",
-            "-m",
-            "--config-dir",
-            str(SWEEPS),
-            "--config-name",
-            name,
-            f"hydra.sweep.dir={sweep_dir}",
-            *overrides,
-        ],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
 
 
 def check_report(sweep_dir: Path, capsys, finished: int = 8) -> pd.DataFrame:
@@ -397,6 +373,18 @@ def test_report_writes_the_best_setting_as_case_values(synthetic_sweep, capsys):
     }
     markdown = (synthetic_sweep / "report" / "ranking.md").read_text()
     assert "## Jobs that did not finish" in markdown and "run stopped: x" in markdown
+
+
+def test_report_of_a_sweep_with_nothing_finished_yet_lists_its_jobs(tmp_path, capsys):
+    root = tmp_path / "multirun"
+    write_job(root, 0.01, 100, 1, [1.0, 2.0], "incomplete")
+    write_job(root, 0.01, 100, 2, None, "failed")
+    assert main([str(root)]) == 2
+    captured = capsys.readouterr()
+    assert "2 jobs, 0 finished, 1 failed, 1 incomplete" in captured.out
+    assert captured.out.count("incomplete: ") == 1 and "failed: " in captured.out
+    assert "no finished job with a 'eval_return' value (0 of 2 jobs finished)" in captured.err
+    assert not (root / "report").exists()
 
 
 def test_report_of_a_directory_without_jobs_says_so(tmp_path, capsys):

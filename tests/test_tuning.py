@@ -6,13 +6,12 @@ SQLite, trials interrupted mid-rung included; and the whole thing runs through H
 import csv
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import optuna
 import pandas as pd
 import pytest
-from conftest import REPO, metrics_rows
+from conftest import metrics_rows, run_sweep
 from omegaconf import OmegaConf
 from optuna.trial import TrialState
 
@@ -24,14 +23,14 @@ from rmsprl.run_files import (
     FINISHED,
     PRUNED,
     PRUNED_FILE,
+    TRIALS_FILE,
+    TUNING_DIR,
     read_metrics,
     run_status,
     write_marker,
     write_pruned,
 )
 from rmsprl.tuning import (
-    TRIALS_FILE,
-    TUNING_DIR,
     Budget,
     Outcome,
     Tuner,
@@ -436,26 +435,6 @@ TINY_TUNING = [
     "hydra.sweeper.pruner.n_startup_trials=1",
     "hydra.sweeper.sampler.n_startup_trials=2",
 ]
-
-
-def run_sweep(sweep_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
-    """``python -m rmsprl -m -cn two_door_rm_sprl`` into ``sweep_dir``."""
-    return subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "rmsprl",
-            "-m",
-            "-cn",
-            "two_door_rm_sprl",
-            f"hydra.sweep.dir={sweep_dir}",
-            *overrides,
-        ],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
 
 
 def run_tuning(sweep_dir: Path, *overrides: str) -> subprocess.CompletedProcess:

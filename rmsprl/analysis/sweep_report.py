@@ -392,24 +392,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     criterion = Criterion(metric=args.metric, x=args.x, tolerance=args.tolerance)
     try:
         sweep = load_sweep(args.sweep_dir)
-        ranking = rank_settings(sweep, criterion)
     except SweepReportError as err:
         print(f"sweep_report: {err}", file=sys.stderr)
         return 2
-    written = write_report(sweep, ranking, args.out or args.sweep_dir / "report")
     counts = sweep.jobs.status.value_counts()
-    print(
+    status = (
         f"{sweep.root}: {len(sweep.jobs)} jobs, {counts.get(FINISHED, 0)} finished, "
         f"{counts.get(FAILED, 0)} failed, {counts.get(INCOMPLETE, 0)} incomplete{_pruned(counts)}"
     )
+    unfinished = [
+        f"{job.status}: {job.job} ({job.error})"
+        for job in sweep.jobs[sweep.jobs.status != FINISHED].itertuples()
+    ]
+    try:
+        ranking = rank_settings(sweep, criterion)
+    except SweepReportError as err:
+        # Nothing to rank yet (every job failed, was cancelled or still runs): say which.
+        print("\n".join([status, *unfinished]))
+        print(f"sweep_report: {err}", file=sys.stderr)
+        return 2
+    written = write_report(sweep, ranking, args.out or args.sweep_dir / "report")
+    print(status)
     print(f"criterion: {ranking.attrs['criterion']}")
     shown = ranking.drop(columns=["setting"]) if sweep.varying_keys else ranking
     with pd.option_context(
         "display.width", 200, "display.max_columns", 50, "display.float_format", "{:.4g}".format
     ):
         print(shown.to_string(index=False))
-    for job in sweep.jobs[sweep.jobs.status != FINISHED].itertuples():
-        print(f"{job.status}: {job.job} ({job.error})")
+    for line in unfinished:
+        print(line)
     print(f"best: {ranking.setting.iloc[0]}")
     print("wrote " + ", ".join(str(p) for p in written))
     return 0

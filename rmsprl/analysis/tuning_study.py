@@ -46,8 +46,7 @@ from rmsprl.analysis.sweep_report import (
     rank_settings,
     seed_mean_curve,
 )
-from rmsprl.run_files import FINISHED
-from rmsprl.tuning import ENV_STEPS, SAME_AS, TRIALS_FILE, TUNING_DIR
+from rmsprl.run_files import ENV_STEPS, FINISHED, SAME_AS, TRIALS_FILE, TUNING_DIR
 
 log = logging.getLogger(__name__)
 
