@@ -199,7 +199,7 @@ bench:
 # 45 min on this 2-core machine), into docs/results/learner_equivalence/pendulum/.
 learner-equivalence:
 	@$(MAKE) --no-print-directory install EXTRAS=$(TEST_EXTRAS)
-	$(BIN)/python -m rmsprl.analysis.learner_equivalence pendulum \
+	$(BIN)/python bench/learner_equivalence.py pendulum \
 		--out docs/results/learner_equivalence/pendulum $(ARGS)
 
 clean:

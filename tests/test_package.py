@@ -3,6 +3,7 @@ editable) into a fresh venv, runs the app through the console script and ``pytho
 from a directory that is not this checkout, with the configs and the grid searches it carries.
 """
 
+import ast
 import re
 import subprocess
 import sys
@@ -105,3 +106,48 @@ def test_no_module_of_the_package_imports_the_entry_point():
         )
     ]
     assert importers == []
+
+
+# What trains or steps an env: rmsprl's learners, loop and envs, and the libraries they run on.
+TRAINING_MODULES = (
+    "rmsprl.batched_sac",
+    "rmsprl.sbx_sac",
+    "rmsprl.runner",
+    "rmsprl.seed_group",
+    "rmsprl.curriculum",
+    "rmsprl.callbacks",
+    "rmsprl.evaluation",
+    "rmsprl.envs",
+    "gymnasium",
+    "stable_baselines3",
+    "sbx",
+    "torch",
+    "jax",
+)
+
+
+def imported_modules(path) -> set[str]:
+    """Every module ``path`` imports, anywhere in it (``from rmsprl import x`` as rmsprl.x)."""
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.add(node.module)
+            found |= {f"{node.module}.{alias.name}" for alias in node.names}
+    return found
+
+
+def test_the_analysis_reads_run_directories_and_trains_nothing():
+    """Nothing under rmsprl/analysis/ imports a learner, the loop, an env or what they run on:
+    a study that trains (the learner-equivalence study) lives in bench/."""
+    offending = {
+        str(path.relative_to(REPO)): sorted(
+            m
+            for m in imported_modules(path)
+            if any(m == t or m.startswith(t + ".") for t in TRAINING_MODULES)
+        )
+        for path in (REPO / "rmsprl" / "analysis").rglob("*.py")
+    }
+    assert {k: v for k, v in offending.items() if v} == {}
+    assert "rmsprl.batched_sac" in imported_modules(REPO / "bench" / "learner_equivalence.py")

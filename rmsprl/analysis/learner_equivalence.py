@@ -1,16 +1,15 @@
 """Does the seed-batched SAC learn as SB3's SAC does? The same settings, N seeds each.
 
-    python -m rmsprl.analysis.learner_equivalence [pendulum] [--seeds 5] [--out DIR] [--no-run]
-        [setting=value ...]
+    python -m rmsprl.analysis.learner_equivalence --no-run --out DIR
+    python -m rmsprl.analysis.learner_equivalence --runs SB3_SWEEP_DIR BATCHED_SWEEP_DIR --out DIR
 
-Runs SB3's SAC on one seed at a time and :class:`rmsprl.batched_sac.SeedBatchedSAC` on all seeds
-in one lockstep group, on the task of ``conf/learner_study/<study>.yaml`` (Pendulum-v1 with the
-MuJoCo cases' networks), evaluating each seed's deterministic policy every ``eval_every`` env
-steps on the same ``eval_episodes`` episodes (fixed reset seeds). Writes ``curves.csv`` (one row
-per learner, seed and evaluation), ``equivalence.png`` (mean and 95 % t-interval across seeds
-per learner) and ``README.md``: per learner the final return and the normalised area under the
-return curve (mean, std, min/median/max over seeds) and the test of the two learners on each
-(Welch's, or Mann–Whitney's for success rates).
+The report of a learner-equivalence study: the curves of ``DIR/curves.csv`` (one row per
+learner, seed and evaluation), made by ``bench/learner_equivalence.py`` (which trains both
+learners on ``conf/learner_study/<study>.yaml``) or read here from the app's runs of one setting
+(``--runs``). This module only reads; it trains nothing. Writes ``equivalence.png`` (mean and
+95 % t-interval across seeds per learner) and ``README.md``: per learner the final return and
+the normalised area under the return curve (mean, std, min/median/max over seeds) and the test
+of the two learners on each (Welch's, or Mann–Whitney's for success rates).
 Where the curves have evaluation success, the page also times each seed's take-off (the first
 evaluation at 50 % and at 90 %) and tests how often (Fisher) and how soon (Mann–Whitney) the two
 learners' seeds got there, and the figure has a panel of the share of seeds that had; a table
@@ -22,17 +21,15 @@ from __future__ import annotations
 
 import argparse
 import logging
-import time
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 from scipy import stats as scipy_stats
 
-from rmsprl import CONF_DIR, atomic
+from rmsprl import atomic
 from rmsprl.analysis.comparisons import mean_effect, rank_effect
 from rmsprl.analysis.markdown import markdown_table
 from rmsprl.analysis.plots import LineStyle, plot_band
@@ -48,110 +45,6 @@ log = logging.getLogger(__name__)
 
 CURVES_FILE = "curves.csv"
 LEARNERS = {"sb3_sac": "SB3 SAC (one seed at a time)", "batched_sac": "seed-batched SAC (group)"}
-
-
-def evaluate(predict: Any, envs: list[gym.Env], seed: int) -> np.ndarray:
-    """The undiscounted return of one deterministic episode per env, reset seeds seed + k.
-    ``predict(obs[episodes, *obs]) -> actions``; every env's episode runs to its end."""
-    obs = np.stack([env.reset(seed=seed + k)[0] for k, env in enumerate(envs)])
-    returns, active = np.zeros(len(envs)), np.ones(len(envs), bool)
-    while active.any():
-        actions = predict(obs)
-        for k in np.flatnonzero(active):
-            obs[k], reward, terminated, truncated, _ = envs[k].step(actions[k])
-            returns[k] += reward
-            active[k] = not (terminated or truncated)
-    return returns
-
-
-def run_sb3(study: Any, seed: int) -> list[dict[str, Any]]:
-    """SB3's SAC on one seed: the evaluation rows of its run."""
-    import torch
-    from stable_baselines3 import SAC
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    torch.set_num_threads(1)
-    sac = study.sac
-    envs = [gym.make(study.env_id) for _ in range(study.eval_episodes)]
-    rows: list[dict[str, Any]] = []
-
-    class Evaluate(BaseCallback):
-        def _on_step(self) -> bool:
-            if self.num_timesteps % study.eval_every == 0:
-                returns = evaluate(
-                    lambda obs: self.model.predict(obs, deterministic=True)[0],
-                    envs,
-                    study.eval_seed,
-                )
-                rows.append(_row("sb3_sac", seed, self.num_timesteps, returns))
-            return True
-
-    model = SAC(
-        "MlpPolicy",
-        gym.make(study.env_id),
-        **_shared_settings(sac),
-        policy_kwargs={
-            "net_arch": list(sac.net_arch),
-            "activation_fn": getattr(torch.nn, sac.activation_fn.rsplit(".", 1)[-1]),
-        },
-        seed=seed,
-        device="cpu",
-    )
-    model.learn(study.steps, callback=Evaluate())
-    return rows
-
-
-def run_group(study: Any, seeds: list[int]) -> list[dict[str, Any]]:
-    """The seed-batched SAC on all ``seeds`` at once: every seed's evaluation rows."""
-    from rmsprl.batched_sac import SeedBatchedSAC
-
-    sac = study.sac
-    envs = [gym.make(study.env_id) for _ in seeds]
-    eval_envs = [[gym.make(study.env_id) for _ in range(study.eval_episodes)] for _ in seeds]
-    learner = SeedBatchedSAC(
-        envs[0].observation_space,
-        envs[0].action_space,
-        len(seeds),
-        seeds,
-        **_shared_settings(sac),
-        net_arch=list(sac.net_arch),
-        activation_fn=sac.activation_fn,
-        seed_axis="map",
-    )
-    obs = np.stack([env.reset(seed=s)[0] for env, s in zip(envs, seeds, strict=True)])
-    rows: list[dict[str, Any]] = []
-    for step in range(1, study.steps + 1):
-        actions = learner.act(obs)
-        next_obs = np.empty_like(obs)
-        rewards, terminated, truncated = (np.zeros(len(seeds)) for _ in range(3))
-        for i, env in enumerate(envs):
-            next_obs[i], rewards[i], terminated[i], truncated[i], _ = env.step(actions[i])
-        learner.store(obs, actions, rewards, next_obs, terminated, truncated)
-        obs = next_obs.copy()
-        for i in np.flatnonzero(np.logical_or(terminated, truncated)):
-            obs[i] = envs[i].reset()[0]
-        if learner.train_due():
-            learner.train()
-        if step % study.eval_every == 0:
-            for i, seed in enumerate(seeds):
-                view = learner.seed_view(i)
-                returns = evaluate(
-                    lambda o, v=view: v.predict(o, deterministic=True)[0],
-                    eval_envs[i],
-                    study.eval_seed,
-                )
-                rows.append(_row("batched_sac", seed, step, returns))
-    return rows
-
-
-def _shared_settings(sac: Any) -> dict[str, Any]:
-    """The settings both learners take under SB3's names."""
-    keys = ("gamma", "learning_rate", "buffer_size", "batch_size", "learning_starts")
-    return {key: sac[key] for key in (*keys, "train_freq", "ent_coef")}
-
-
-def _row(learner: str, seed: int, step: int, returns: np.ndarray) -> dict[str, Any]:
-    return {"learner": learner, "seed": seed, "env_steps": step, "eval_return": returns.mean()}
 
 
 # The curves a report shows, where present: evaluation first, then training on the curriculum.
@@ -443,7 +336,6 @@ def _seed_of(folder: str) -> int | None:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("study", nargs="?", default="pendulum", help="conf/learner_study/<name>")
-    parser.add_argument("--seeds", type=int, default=5, help="seeds 1..SEEDS per learner")
     parser.add_argument("--out", type=Path, default=None, help="default results/learner_<study>")
     parser.add_argument("--no-run", action="store_true", help="report an existing curves.csv")
     parser.add_argument(
@@ -475,12 +367,6 @@ def main(argv: list[str] | None = None) -> None:
         help="with --until-iteration: leave out the runs that have not reached it (the page "
         "names them) instead of refusing them",
     )
-    parser.add_argument(
-        "overrides",
-        nargs="*",
-        default=[],
-        help="study settings to change: steps=2000 sac.batch_size=64",
-    )
     args = parser.parse_intermixed_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     if args.until_iteration is not None and (args.runs is None or args.until_iteration < 1):
@@ -509,24 +395,10 @@ def main(argv: list[str] | None = None) -> None:
         }
         OmegaConf.save(made, record)
     elif not args.no_run:
-        out.mkdir(parents=True, exist_ok=True)
-        study = OmegaConf.merge(
-            OmegaConf.load(CONF_DIR / "learner_study" / f"{args.study}.yaml"),
-            OmegaConf.from_dotlist(args.overrides),
+        parser.error(
+            "give --no-run (rebuild from curves.csv) or --runs; the study itself trains: "
+            "python bench/learner_equivalence.py (make learner-equivalence)"
         )
-        seeds = list(range(1, args.seeds + 1))
-        wall: dict[str, float] = {}
-        start = time.perf_counter()
-        rows = run_group(study, seeds)
-        wall["batched_sac"] = time.perf_counter() - start
-        log.info("seed-batched SAC, %d seeds: %.0f s", len(seeds), wall["batched_sac"])
-        start = time.perf_counter()
-        for seed in seeds:
-            rows += run_sb3(study, seed)
-            log.info("SB3 SAC, seed %d done", seed)
-        wall["sb3_sac"] = time.perf_counter() - start
-        pd.DataFrame(rows).to_csv(out / CURVES_FILE, index=False)
-        OmegaConf.save({"study": args.study, "settings": study, "wall_s": wall}, record)
     made = OmegaConf.load(record)
     curves = pd.read_csv(out / CURVES_FILE)
     if "settings" in made:

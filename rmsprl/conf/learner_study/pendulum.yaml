@@ -1,4 +1,4 @@
-# The learner-equivalence study on Pendulum-v1 (python -m rmsprl.analysis.learner_equivalence):
+# The learner-equivalence study on Pendulum-v1 (python bench/learner_equivalence.py):
 # SB3's SAC and the seed-batched SAC (rmsprl/batched_sac/) with the same settings, the
 # MuJoCo cases' network shape (256 x 256 ReLU, supplement B.1), rl-baselines3-zoo's learning
 # rate for Pendulum (1e-3) and a smaller minibatch than its 256, so that both learners' 5 seeds
