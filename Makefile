@@ -34,7 +34,7 @@ UNLESS_CONFIRMED = ; rc=$$?; if [ $$rc -eq 3 ]; then exit 0; elif [ $$rc -ne 0 ]
 LAUNCHER ?= local
 HYDRA_LAUNCHER = $(if $(filter local,$(LAUNCHER)),basic,$(LAUNCHER))
 # basic (Hydra's), optuna_grid (Optuna's grid sampler, conf/hydra/sweeper/optuna_grid.yaml), or
-# tpe: an Optuna study of the grid's values with pruning, TRIALS trials (rmsprl/tuning.py;
+# tpe: an Optuna study of the grid's values with pruning, TRIALS trials (rmsprl/tuning/tuner.py;
 # at BUDGET=paper the cost printed is the full grid's, a bound).
 SWEEPER ?= basic
 TRIALS ?= 20
@@ -70,7 +70,7 @@ SWEEPER_ARGS_tpe = hydra.sweeper.n_trials=$(TRIALS)
 # with the report page results/<BUDGET>/README.md:
 #   make fig2 BUDGET=quick LAUNCHER=joblib      make compare_published BUDGET=long
 # RUN_ROOT and REPORT_DIR move the run root and the output folder: from a root of kept runs
-# (python -m rmsprl.keep), make report RUN_ROOT=docs/results/<x>/runs REPORT_DIR=docs/results/<x>
+# (python -m rmsprl.rundir.keep), make report RUN_ROOT=docs/results/<x>/runs REPORT_DIR=docs/results/<x>
 # rebuilds a committed report without running anything.
 EXPERIMENTS := fig2 fig3 fig4 fig5 table4 table5 compare_published
 RUN_ROOT ?= outputs
@@ -170,7 +170,7 @@ sweep-report: install
 	$(BIN)/python -m rmsprl.analysis.sweep_report $(SWEEP_DIR) $(REPORT_ARGS)
 
 check-mapping: install
-	$(BIN)/python -m rmsprl.check_mapping case=$(CASE) $(ARGS)
+	$(BIN)/python -m rmsprl.app.check_mapping case=$(CASE) $(ARGS)
 
 tables: install
 	$(BIN)/python -m rmsprl.analysis.tables --out $(RESULTS)

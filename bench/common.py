@@ -19,7 +19,7 @@ from typing import Any
 
 from omegaconf import DictConfig
 
-from rmsprl.cores import pin_threads
+from rmsprl.app.cores import pin_threads
 from rmsprl.schema import compose_config
 
 # The cores this process may run on when the bench started (before one_core()).

@@ -1,6 +1,6 @@
 """Wall time of one evaluation per case: the case's evaluation episodes, one per fixed context.
 
-The evaluator is the runner's (``rmsprl.evaluation.Evaluator``: envs built once, stepped
+The evaluator is the runner's (``rmsprl.loop.evaluation.Evaluator``: envs built once, stepped
 together, one batched forward pass per time step), on the product MDP with the paper's episode
 caps, evaluating an untrained SB3 SAC policy; the cases alternate.
 

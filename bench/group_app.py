@@ -5,7 +5,7 @@
 
 What ``rmsprl.analysis.cost`` estimates with: ``python -m rmsprl -m learner=batched_sac
 'seed=range(1,N+1)' hydra/launcher=seed_groups`` at the paper's settings, RM-guided SPRL's
-teacher, built and run through ``rmsprl.build.build_group`` into a temporary folder, so that
+teacher, built and run through ``rmsprl.app.build.build_group`` into a temporary folder, so that
 every part of a run counts (the curriculum wrappers, the metrics rows, each iteration's
 checkpoints) but for JAX's compilation, the evaluation and the teacher's updates (none: the
 first ones come after K_OFFSET iterations): the first iteration (which compiles) and the
@@ -27,8 +27,8 @@ from pathlib import Path
 import torch
 from common import Figure, load_config, one_core, parse_args, print_figures, summary
 
-from rmsprl import run_files
-from rmsprl.build import build_group
+from rmsprl.app.build import build_group
+from rmsprl.rundir import layout
 
 CASES = ("two_door", "swimmer", "halfcheetah")
 LABELS = {"two_door": "case1", "swimmer": "case2", "halfcheetah": "case3"}
@@ -53,7 +53,7 @@ def group_steps_per_second(args: argparse.Namespace, case: str, n_step: int) -> 
     with tempfile.TemporaryDirectory() as tmp:
         dirs = [Path(tmp) / f"seed{s}" for s in seeds]
         build_group([load_config(*overrides, f"seed={s}") for s in seeds], dirs).run()
-        rows = run_files.read_rows(dirs[0] / run_files.METRICS_FILE)
+        rows = layout.read_rows(dirs[0] / layout.METRICS_FILE)
     timed = rows[1:]  # the first iteration compiles
     seconds = float(timed[-1]["wall_s"]) - float(rows[0]["wall_s"]) - float(timed[-1]["eval_s"])
     return args.n_seeds * n_step * len(timed) / seconds

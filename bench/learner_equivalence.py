@@ -2,9 +2,9 @@
 
     python bench/learner_equivalence.py [pendulum] [--seeds 5] [--out DIR] [setting=value ...]
 
-Runs SB3's SAC on one seed at a time and :class:`rmsprl.batched_sac.SeedBatchedSAC` on all seeds
-in one lockstep group, on the task of ``conf/learner_study/<study>.yaml`` (Pendulum-v1 with the
-MuJoCo cases' networks), evaluating each seed's deterministic policy every ``eval_every`` env
+Runs SB3's SAC on one seed at a time and :class:`rmsprl.learners.batched_sac.SeedBatchedSAC` on all
+seeds in one lockstep group, on the task of ``conf/learner_study/<study>.yaml`` (Pendulum-v1 with
+the MuJoCo cases' networks), evaluating each seed's deterministic policy every ``eval_every`` env
 steps on the same ``eval_episodes`` episodes (fixed reset seeds). Writes ``curves.csv`` and
 ``study.yaml`` (the settings and each learner's wall time), then the report of
 :mod:`rmsprl.analysis.learner_equivalence` (which reads, and trains nothing).
@@ -83,7 +83,7 @@ def run_sb3(study: Any, seed: int) -> list[dict[str, Any]]:
 
 def run_group(study: Any, seeds: list[int]) -> list[dict[str, Any]]:
     """The seed-batched SAC on all ``seeds`` at once: every seed's evaluation rows."""
-    from rmsprl.batched_sac import SeedBatchedSAC
+    from rmsprl.learners.batched_sac import SeedBatchedSAC
 
     sac = study.sac
     envs = [gym.make(study.env_id) for _ in seeds]

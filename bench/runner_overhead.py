@@ -25,7 +25,7 @@ import torch
 from common import Figure, load_config, one_core, parse_args, print_figures
 from hydra.utils import instantiate
 
-from rmsprl.build import build_runner
+from rmsprl.app.build import build_runner
 
 FULL = {"iterations": 2, "repeats": 3, "n_step": 16384, "learning_starts": None}
 QUICK = {"iterations": 2, "repeats": 1, "n_step": 256, "learning_starts": 100}

@@ -48,7 +48,7 @@ def steps_per_second(case: str, learner: str, args: argparse.Namespace, seed: in
 
 def sbx_installed() -> bool:
     try:
-        import rmsprl.sbx_sac  # noqa: F401
+        import rmsprl.learners.sbx_sac  # noqa: F401
     except ImportError as err:
         print(f"sbx learner not timed: {err}")
         return False

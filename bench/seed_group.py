@@ -1,4 +1,4 @@
-"""Aggregate env steps/s of a group of seeds in lockstep (rmsprl/batched_sac/) vs one-seed SACs.
+"""Aggregate env steps/s of a group of seeds in lockstep (learners/batched_sac/) vs one-seed SACs.
 
     python bench/seed_group.py [two_door] [swimmer] [halfcheetah] [--n-seeds 10]
                                [--steps 2000] [--repeats 3] [--sbx-cases halfcheetah ...]
@@ -48,7 +48,7 @@ from omegaconf import DictConfig
 
 import rmsprl  # noqa: F401  (registers the env ids)
 from rmsprl.envs.lockstep import LockstepEnvs
-from rmsprl.episodes import CurriculumWrapper
+from rmsprl.loop.episodes import CurriculumWrapper
 from rmsprl.reward_machines import RewardMachineWrapper
 
 FULL = {"n_seeds": 10, "steps": 2000, "repeats": 3, "learning_starts": 500, "eval_repeats": 3}
@@ -142,7 +142,7 @@ def group_steps_per_second(args: argparse.Namespace, case: str, seed: int, times
 
 def worst_case_evaluation_seconds(args: argparse.Namespace, group) -> float:
     """One Case-1 paper-setting evaluation of every seed of ``group``, all episodes to the cap."""
-    from rmsprl.evaluation import evaluate_together
+    from rmsprl.loop.evaluation import evaluate_together
 
     cfg = load_config("case=two_door", "budget=paper", "learner=batched_sac")
     make_env = instantiate(cfg.env)

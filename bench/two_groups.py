@@ -1,12 +1,12 @@
 """Two seed groups side by side, as ``make fig2 LAUNCHER=seed_groups GROUP_JOBS=2`` runs them:
-each free to run on any core, or each pinned to a core of its own (``rmsprl.cores``).
+each free to run on any core, or each pinned to a core of its own (``rmsprl.app.cores``).
 
     python bench/two_groups.py [two_door] [swimmer] [halfcheetah] [--n-seeds 10]
                                [--steps 1500] [--repeats 2] [--quick]
 
 Per case and repeat, two processes run ``bench/seed_group.py <case>`` at once (its group
 only: no SB3 comparison counted, no evaluation), first unpinned, then each inside
-:func:`rmsprl.cores.claimed_core`, which is what the seed-groups launcher does with
+:func:`rmsprl.app.cores.claimed_core`, which is what the seed-groups launcher does with
 ``n_jobs > 1`` (``hydra.launcher.pin_cores``). ``seed_group_two_groups_steps_per_s_case<k>``
 and ``…_pinned_…`` are the two groups' env steps/s added together;
 ``seed_group_pinned_over_unpinned_case<k>`` the median of the per-repeat ratios.
@@ -31,7 +31,7 @@ QUICK = {"n_seeds": 2, "steps": 50, "repeats": 1}
 STEPS = {"two_door": 1.0, "swimmer": 0.25, "halfcheetah": 0.25}  # of --steps: similar times
 PINNED = """
 import runpy, sys
-from rmsprl.cores import claimed_core
+from rmsprl.app.cores import claimed_core
 sys.argv = ["seed_group.py", *sys.argv[1:]]
 with claimed_core() as core:
     assert core is not None, "no core to claim"

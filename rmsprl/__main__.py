@@ -1,12 +1,12 @@
 """Entry point: ``python -m rmsprl case=two_door teacher=rm_sprl budget=quick seed=1`` (or the
 ``rmsprl`` console script).
 
-Validate → instantiate everything (:mod:`rmsprl.build`) → run → say where the results are,
-each step of the job's life as :mod:`rmsprl.jobs` has it; this module keeps the command line,
+Validate → instantiate everything (:mod:`rmsprl.app.build`) → run → say where the results are,
+each step of the job's life as :mod:`rmsprl.app.jobs` has it; this module keeps the command line,
 Hydra's entry point and the one-line errors. Nothing below it reads the config object: the
 runner, teachers, envs and learner get plain objects. This module imports nothing heavy, so
 that a bad value is refused within a few seconds; torch, SB3, the envs and JAX come with
-:mod:`rmsprl.build`, once the config has passed the checks that need none of them.
+:mod:`rmsprl.app.build`, once the config has passed the checks that need none of them.
 """
 
 from __future__ import annotations
@@ -26,12 +26,13 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
-from rmsprl import hydra_run, targets
-from rmsprl.cli_help import CHOICES
-from rmsprl.config_errors import first_line, unknown_key
+from rmsprl.app import targets
+from rmsprl.app.cli_help import CHOICES
+from rmsprl.app.config_errors import first_line, unknown_key
+from rmsprl.app.jobs import RunFailed, check, exclusive, record_failure, record_refusal, run
 from rmsprl.errors import ConfigError, cause_of, full_key
-from rmsprl.jobs import RunFailed, check, exclusive, record_failure, record_refusal, run
-from rmsprl.run_files import RunPathError
+from rmsprl.rundir import hydra_run
+from rmsprl.rundir.layout import RunPathError
 
 log = logging.getLogger("rmsprl")
 

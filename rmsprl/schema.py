@@ -32,8 +32,9 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from rmsprl import CONF_DIR, choices, extras, limits, targets
-from rmsprl.config_errors import config_section, first_line, unknown_key
+from rmsprl import CONF_DIR, choices, limits
+from rmsprl.app import extras, targets
+from rmsprl.app.config_errors import config_section, first_line, unknown_key
 from rmsprl.errors import ConfigError, full_key
 
 
@@ -328,7 +329,7 @@ def _check_policy_kwargs(where: str, value: Any) -> None:
                 )
     activation = value.get("activation_fn")
     # A class's path (learner=batched_sac), or a node that takes it as `path` (get_class, for
-    # SB3) or `name` (rmsprl.sbx_sac.flax_activation, for sbx).
+    # SB3) or `name` (rmsprl.learners.sbx_sac.flax_activation, for sbx).
     key = (
         next((k for k in ("path", "name") if k in activation), None)
         if isinstance(activation, dict)
@@ -396,9 +397,10 @@ class SACConfig(SACKeys):
 
 @dataclass
 class SbxSACConfig(SACConfig):
-    """``learner=sbx_sac`` (:class:`rmsprl.sbx_sac.SAC`): SB3's keys and ``updates_per_call``."""
+    """``learner=sbx_sac`` (:class:`rmsprl.learners.sbx_sac.SAC`): SB3's keys and
+    ``updates_per_call``."""
 
-    _target_: str = "rmsprl.sbx_sac.SAC"
+    _target_: str = "rmsprl.learners.sbx_sac.SAC"
     updates_per_call: int = bounded(Bound(1, limits.MAX_UPDATES_PER_CALL, integer=True), 1)
     """gradient steps per jitted call: trains every updates_per_call × train_freq env steps,
     that many steps at once (SB3's update-to-data ratio)"""
@@ -406,10 +408,10 @@ class SbxSACConfig(SACConfig):
 
 @dataclass
 class BatchedSACConfig(SACKeys):
-    """``learner=batched_sac`` (:class:`rmsprl.batched_sac.SeedBatchedSAC`): the seeds of a
+    """``learner=batched_sac`` (:class:`rmsprl.learners.batched_sac.SeedBatchedSAC`): the seeds of a
     multirun trained in lockstep groups, each seed SB3's SAC with these settings."""
 
-    _target_: str = "rmsprl.batched_sac.from_policy_kwargs"
+    _target_: str = "rmsprl.learners.batched_sac.from_policy_kwargs"
     tau: float = bounded(Bound(0, 1, low_open=True), 0.005)
     """Polyak coefficient of the target critics"""
     gradient_steps: int = bounded(Bound(1, limits.MAX_UPDATES_PER_CALL, integer=True), 1)
@@ -429,9 +431,9 @@ class BatchedSACConfig(SACKeys):
 
 @dataclass
 class RunnerConfig:
-    """The curriculum loop (:class:`rmsprl.runner.CurriculumRunner`)."""
+    """The curriculum loop (:class:`rmsprl.loop.runner.CurriculumRunner`)."""
 
-    _target_: str = "rmsprl.runner.CurriculumRunner"
+    _target_: str = "rmsprl.loop.runner.CurriculumRunner"
     _partial_: bool = True
     n_step: int = bounded(Bound(1, limits.MAX_N_STEP, integer=True))
     """env steps per curriculum iteration (set by the budget)"""
@@ -447,9 +449,9 @@ class RunnerConfig:
 
 @dataclass
 class EvaluationConfig:
-    """Evaluation on fixed target contexts (:class:`rmsprl.evaluation.Evaluator`, SPEC §5)."""
+    """Evaluation on fixed target contexts (:class:`rmsprl.loop.evaluation.Evaluator`, SPEC §5)."""
 
-    _target_: str = "rmsprl.evaluation.Evaluator"
+    _target_: str = "rmsprl.loop.evaluation.Evaluator"
     _partial_: bool = True
     episodes: int = bounded(Bound(1, limits.MAX_EVAL_EPISODES, integer=True))
     """evaluation episodes, one per fixed context drawn from the target"""
@@ -464,16 +466,16 @@ class EvaluationConfig:
 
 @dataclass
 class NoTrackingConfig:
-    """``tracking=none``: nothing tracked (:class:`rmsprl.tracking.NoTracking`)."""
+    """``tracking=none``: nothing tracked (:class:`rmsprl.app.tracking.NoTracking`)."""
 
-    _target_: str = "rmsprl.tracking.NoTracking"
+    _target_: str = "rmsprl.app.tracking.NoTracking"
 
 
 @dataclass
 class MLflowTrackingConfig:
-    """``tracking=mlflow`` (:class:`rmsprl.tracking.MLflowTracker`, docs/tracking.md)."""
+    """``tracking=mlflow`` (:class:`rmsprl.app.tracking.MLflowTracker`, docs/tracking.md)."""
 
-    _target_: str = "rmsprl.tracking.MLflowTracker"
+    _target_: str = "rmsprl.app.tracking.MLflowTracker"
     tracking_uri: str | None = None
     """the MLflow store; null: MLFLOW_TRACKING_URI, else file:<run root>/mlruns"""
     experiment: str = "rmsprl"
@@ -489,9 +491,9 @@ def _check_wandb_mode(where: str, value: Any) -> None:
 
 @dataclass
 class WandbTrackingConfig:
-    """``tracking=wandb`` (:class:`rmsprl.tracking.WandbTracker`, docs/tracking.md)."""
+    """``tracking=wandb`` (:class:`rmsprl.app.tracking.WandbTracker`, docs/tracking.md)."""
 
-    _target_: str = "rmsprl.tracking.WandbTracker"
+    _target_: str = "rmsprl.app.tracking.WandbTracker"
     project: str = "rmsprl"
     """the W&B project"""
     entity: str | None = None

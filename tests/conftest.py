@@ -67,7 +67,7 @@ def resumable(iterations: int) -> list[str]:
 
 def metrics_rows(run_dir: Path) -> list[dict]:
     """``run_dir``'s metrics.csv rows, without the wall-clock columns (never the same twice)."""
-    from rmsprl.run_files import TIMING_COLUMNS
+    from rmsprl.rundir.layout import TIMING_COLUMNS
 
     with (run_dir / "metrics.csv").open() as f:
         return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]
@@ -87,7 +87,7 @@ def interrupt_after(iteration: int, fault=KeyboardInterrupt):
 def resumed_after_interruption(overrides: list[str], run_dir: Path, iteration: int) -> list[dict]:
     """Run the app's config with ``overrides`` on ``run_dir``, interrupt it after iteration
     ``iteration``'s row, start it again; returns the resumed run's rows."""
-    from rmsprl.build import build_runner
+    from rmsprl.app.build import build_runner
 
     runner = build_runner(compose_overrides(*overrides), run_dir)
     with pytest.raises(KeyboardInterrupt):

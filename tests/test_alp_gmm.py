@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import two_door_teacher
 
-from rmsprl.episodes import Episode
+from rmsprl.loop.episodes import Episode
 from rmsprl.teachers import ALPGMMTeacher
 
 

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from conftest import CONF, TINY, run_app
 
-from rmsprl import run_files
-from rmsprl.build import build_runner
-from rmsprl.jobs import RunFailed, check
-from rmsprl.run_files import TIMING_COLUMNS, metric_columns
+from rmsprl.app.build import build_runner
+from rmsprl.app.jobs import RunFailed, check
+from rmsprl.rundir import layout
+from rmsprl.rundir.layout import TIMING_COLUMNS, metric_columns
 from rmsprl.teachers import ALPGMMTeacher, DefaultTeacher, GoalGANTeacher, SelfPacedTeacher
 
 TEACHERS = sorted(p.stem for p in (CONF / "teacher").glob("*.yaml"))
@@ -287,17 +287,17 @@ def test_an_unknown_option_is_refused_in_one_line_with_the_choices(tmp_path, ove
 
 @pytest.mark.parametrize("multirun", [False, True], ids=["run", "multirun"])
 def test_the_app_runs_in_the_directory_run_files_names(tmp_path, multirun):
-    """hydra.run.dir and hydra.sweep.subdir are rmsprl.run_files.run_path's layout."""
+    """hydra.run.dir and hydra.sweep.subdir are rmsprl.rundir.layout.run_path's layout."""
     overrides = ["case=swimmer", "teacher=spdl", "teacher.epsilon=0", "runner.progress_bar=false"]
     seeds = ["seed=3,4"] if multirun else ["seed=3"]
     command = [sys.executable, "-m", "rmsprl", *(["-m"] if multirun else []), *overrides, *seeds]
     result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert result.returncode != 0  # refused: teacher.epsilon=0, recorded where the run would be
     for seed in (3, 4) if multirun else (3,):
-        where = run_files.run_directory(
+        where = layout.run_directory(
             tmp_path / "outputs", "swimmer", "spdl", "quick", seed, overrides
         )
-        assert (where / run_files.FAILURE_FILE).is_file(), result.stderr
+        assert (where / layout.FAILURE_FILE).is_file(), result.stderr
 
 
 @pytest.mark.parametrize("multirun", [False, True], ids=["run", "multirun"])
@@ -363,7 +363,10 @@ def test_a_bad_value_is_refused_before_the_heavy_imports(tmp_path, overrides):
 
 @pytest.mark.parametrize(
     ("learner", "target"),
-    [("sbx_sac", "rmsprl.sbx_sac.SAC"), ("batched_sac", "rmsprl.batched_sac.from_policy_kwargs")],
+    [
+        ("sbx_sac", "rmsprl.learners.sbx_sac.SAC"),
+        ("batched_sac", "rmsprl.learners.batched_sac.from_policy_kwargs"),
+    ],
 )
 def test_a_learner_without_its_extra_is_refused_with_the_install_command(tmp_path, learner, target):
     """JAX and sbx made unimportable: one line naming the extra and the command that fits this
@@ -381,7 +384,7 @@ def test_a_learner_without_its_extra_is_refused_with_the_install_command(tmp_pat
 
 
 def test_the_install_command_of_a_wheel_is_pip_from_the_index(tmp_path):
-    from rmsprl.extras import install_hint
+    from rmsprl.app.extras import install_hint
 
     installed = tmp_path / "site-packages" / "rmsprl"
     installed.mkdir(parents=True)
@@ -410,7 +413,7 @@ def test_a_finished_run_writes_its_hyperparameters_and_final_numbers_to_tensorbo
     tmp_path, learner
 ):
     if learner == "batched_sac":
-        pytest.importorskip("rmsprl.batched_sac", exc_type=ImportError)
+        pytest.importorskip("rmsprl.learners.batched_sac", exc_type=ImportError)
     run_dir = tmp_path / "run"
     result = run_app(*TINY, f"learner={learner}", "teacher.zeta=0.5", run_dir=run_dir)
     assert result.returncode == 0, result.stderr
@@ -433,7 +436,10 @@ def test_a_finished_run_writes_its_hyperparameters_and_final_numbers_to_tensorbo
     ("learner", "message"),
     [
         ("sac", "learner.device: got 'cuda'; this machine has no CUDA device torch can use"),
-        ("sbx_sac", "learner.device: got 'cuda'; rmsprl.sbx_sac.SAC computes on JAX's platform"),
+        (
+            "sbx_sac",
+            "learner.device: got 'cuda'; rmsprl.learners.sbx_sac.SAC computes on JAX's platform",
+        ),
     ],
 )
 def test_a_device_the_learner_cannot_use_is_refused_in_one_line(tmp_path, learner, message):

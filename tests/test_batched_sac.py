@@ -1,4 +1,4 @@
-"""The seed-batched SAC (rmsprl/batched_sac/): actions, seed independence, exact resumption,
+"""The seed-batched SAC (learners/batched_sac/): actions, seed independence, exact resumption,
 learning on Pendulum (slow), bad settings."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import copy
 import numpy as np
 import pytest
 
-batched_sac = pytest.importorskip("rmsprl.batched_sac", exc_type=ImportError)
+batched_sac = pytest.importorskip("rmsprl.learners.batched_sac", exc_type=ImportError)
 gym = pytest.importorskip("gymnasium")
 from gymnasium import spaces  # noqa: E402
 
@@ -294,10 +294,10 @@ def test_learns_pendulum():
 
 
 def test_seed_views_drive_the_evaluator():
-    """Each seed's view is what :class:`rmsprl.evaluation.Evaluator` evaluates."""
+    """Each seed's view is what :class:`rmsprl.loop.evaluation.Evaluator` evaluates."""
     import rmsprl  # noqa: F401  (registers the env ids)
     from rmsprl.distributions import GaussianContextDistribution
-    from rmsprl.evaluation import Evaluator
+    from rmsprl.loop.evaluation import Evaluator
 
     env = gym.make("rmsprl/TwoDoor-v0", product=True)
     learner = SeedBatchedSAC(env.observation_space, env.action_space, 2, [0, 1], **SMALL)
@@ -403,8 +403,8 @@ def run_sb3_on_the_groups_random_numbers(tmp_path, monkeypatch, overrides):
     import torch
     from conftest import compose_overrides
 
-    from rmsprl import evaluation
-    from rmsprl.build import build_group, build_runner
+    from rmsprl.app.build import build_group, build_runner
+    from rmsprl.loop import evaluation
 
     group = build_group(
         [compose_overrides(*overrides, "learner=batched_sac")], [tmp_path / "group"]
@@ -529,7 +529,7 @@ def test_paper_iterations_are_sb3_sacs_given_the_same_random_numbers(tmp_path, m
 
 
 def test_random_draws_are_lowered_unrolled_with_the_same_numbers():
-    """rmsprl.xla.unrolled_threefry (called by the learner's module): jax.random's programs on
+    """learners.xla.unrolled_threefry (called by the learner's module): jax.random's programs on
     the CPU have no loop left, and draw what JAX's own lowering draws (a fresh process)."""
     import json
     import subprocess

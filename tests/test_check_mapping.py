@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from conftest import CONF, TINY
 
-from rmsprl.build import build_runner
+from rmsprl.app.build import build_runner
 from rmsprl.envs import HALF_CHEETAH_ID, SWIMMER_ID, TWO_DOOR_ID
 from rmsprl.envs.two_door import TWO_DOOR_MACHINE, TWO_DOOR_MAPPING
 from rmsprl.errors import ConfigError
@@ -133,7 +133,7 @@ def test_terminal_self_loops_are_skipped(envs):
 def test_check_command_exits_1_and_names_the_transition(tmp_path):
     broken = "{0-0:[],0-1:[0],0-5:[0],1-1:[0],1-2:[],1-5:[0],2-2:[0],2-3:[],2-5:[0,1],3-3:[0,1],"
     broken += "3-4:[],3-5:[0,1]}"
-    command = [sys.executable, "-m", "rmsprl.check_mapping", "case=two_door"]
+    command = [sys.executable, "-m", "rmsprl.app.check_mapping", "case=two_door"]
     run = dict(cwd=CONF.parent.parent, capture_output=True, text=True, timeout=120)
     result = subprocess.run([*command, f"case.mapping={broken}"], **run)
     assert result.returncode == 1, result.stderr
@@ -190,7 +190,7 @@ def test_an_env_without_a_probe_set_is_refused_naming_the_env():
 
 
 def test_a_training_run_does_not_import_the_command_line_tool():
-    command = "import sys, rmsprl.__main__; print('rmsprl.check_mapping' in sys.modules)"
+    command = "import sys, rmsprl.__main__; print('rmsprl.app.check_mapping' in sys.modules)"
     result = subprocess.run([sys.executable, "-c", command], capture_output=True, text=True)
     assert result.stdout.strip() == "False", result.stderr
 

@@ -7,7 +7,7 @@ import sys
 import pytest
 from conftest import CONF, REPO
 
-from rmsprl import cli_help
+from rmsprl.app import cli_help
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""A core of its own for each seed-group process (rmsprl/cores.py)."""
+"""A core of its own for each seed-group process (rmsprl/app/cores.py)."""
 
 import os
 import subprocess
@@ -7,7 +7,7 @@ import threading
 
 import pytest
 
-from rmsprl import cores
+from rmsprl.app import cores
 
 CORES = sorted(os.sched_getaffinity(0))
 pytestmark = pytest.mark.skipif(len(CORES) < 2, reason="pinning needs two cores")
@@ -16,7 +16,7 @@ pytestmark = pytest.mark.skipif(len(CORES) < 2, reason="pinning needs two cores"
 def claim_elsewhere(lock_dir):
     """The core another process (started on every core) claims."""
     code = (
-        "import sys; from pathlib import Path; from rmsprl import cores; "
+        "import sys; from pathlib import Path; from rmsprl.app import cores; "
         "cores.LOCK_DIR = Path(sys.argv[1]); "
         "with_claim = cores.claimed_core(); core = with_claim.__enter__(); print(core)"
     )

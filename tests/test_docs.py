@@ -59,8 +59,10 @@ def test_the_readme_is_short_and_links_every_page_of_docs():
 
 
 def test_the_parser_skips_placeholders_and_env_ids():
-    text = "`conf/case/<case>.yaml` `rmsprl/TwoDoor-v0` [x](docs/missing.md) `rmsprl/runner.py`"
-    assert named_paths(text) == {"docs/missing.md", "rmsprl/runner.py"}
+    text = (
+        "`conf/case/<case>.yaml` `rmsprl/TwoDoor-v0` [x](docs/missing.md) `rmsprl/loop/runner.py`"
+    )
+    assert named_paths(text) == {"docs/missing.md", "rmsprl/loop/runner.py"}
     assert relative_links("[a](https://x.org) [b](#top) [c](results/x.md#part)") == {"results/x.md"}
 
 
@@ -88,7 +90,7 @@ COMMAND = re.compile(r"(?:`|^[ \t#]*)make (?:[A-Z_]+=\S+ )*([a-z][\w-]*[a-z0-9])
 
 
 def test_every_make_target_a_page_a_config_or_help_names_exists():
-    from rmsprl.cli_help import help_text
+    from rmsprl.app.cli_help import help_text
 
     targets = _make_targets()
     assert {"fig2", "sweep-two_door_rm_sprl", "install"} <= targets  # the parser finds them
@@ -104,7 +106,7 @@ def test_every_make_target_a_page_a_config_or_help_names_exists():
 
 
 def test_every_stable_override_the_readme_names_is_in_help():
-    from rmsprl.cli_help import OVERRIDES, help_text
+    from rmsprl.app.cli_help import OVERRIDES, help_text
 
     text = " ".join((REPO / "README.md").read_text().split())
     sentence = text.split("Stable override names: ", 1)[1].split(" and the options of", 1)[0]

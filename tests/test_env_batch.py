@@ -23,7 +23,7 @@ from rmsprl.envs.two_door import (
     door_column,
 )
 from rmsprl.envs.two_door_batch import TwoDoorBatch
-from rmsprl.evaluation import Evaluator, evaluate_together
+from rmsprl.loop.evaluation import Evaluator, evaluate_together
 
 BOXES = {"published": PUBLISHED_BOX, "supplement": SUPPLEMENT_BOX}
 

@@ -20,7 +20,7 @@ from rmsprl.analysis import figures, plots, stats
 from rmsprl.analysis.figures import EXPERIMENTS, Experiment, main, make_products
 from rmsprl.analysis.launch import launch_runs, run_command
 from rmsprl.analysis.runs import final_values, find_runs, run_target, seed_quantiles
-from rmsprl.run_files import FINISHED, INCOMPLETE, run_directory, write_marker
+from rmsprl.rundir.layout import FINISHED, INCOMPLETE, run_directory, write_marker
 
 
 def write_run(

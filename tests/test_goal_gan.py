@@ -8,7 +8,7 @@ import torch
 from conftest import two_door_teacher
 
 from rmsprl.distributions import GaussianContextDistribution
-from rmsprl.episodes import Episode
+from rmsprl.loop.episodes import Episode
 from rmsprl.teachers import GoalGANTeacher
 
 # Fewer GAN iterations where a test only needs the machinery, not a well-trained GAN.

@@ -1,4 +1,5 @@
-"""Kept runs (rmsprl/keep.py): finished runs copied out of the machine, and back, grow exactly."""
+"""Kept runs (rmsprl/rundir/keep.py): finished runs copied out of the machine, and back, grow
+exactly."""
 
 import fcntl
 import logging
@@ -11,10 +12,10 @@ import tarfile
 import pytest
 from conftest import interrupt_after, metrics_rows, resumable
 
-from rmsprl import keep
 from rmsprl.analysis.runs import find_runs
-from rmsprl.build import build_runner
-from rmsprl.run_files import FINISHED, run_directory
+from rmsprl.app.build import build_runner
+from rmsprl.rundir import keep
+from rmsprl.rundir.layout import FINISHED, run_directory
 
 
 @pytest.fixture(scope="module")
@@ -79,8 +80,8 @@ def test_a_kept_run_is_a_finished_run_and_restored_it_grows_exactly(compose_conf
 def test_a_kept_seed_group_grows_exactly(compose_config, tmp_path, caplog):
     """A seed group's runs (learner=batched_sac, per-seed .npz checkpoints) kept and restored
     grow, as a group, to the rows of a longer group made in one go."""
-    pytest.importorskip("rmsprl.batched_sac", exc_type=ImportError)  # the sbx extra
-    from rmsprl.build import build_group
+    pytest.importorskip("rmsprl.learners.batched_sac", exc_type=ImportError)  # the sbx extra
+    from rmsprl.app.build import build_group
 
     def group(iterations, dirs):
         cfgs = [compose_config(*resumable(iterations), "learner=batched_sac", f"seed={s}")
@@ -93,7 +94,7 @@ def test_a_kept_seed_group_grows_exactly(compose_config, tmp_path, caplog):
     assert all(o.done for o in keep.keep_all(root, tmp_path / "kept", checkpoint=True))
     assert all(o.done for o in keep.restore_all(tmp_path / "kept", tmp_path / "restored"))
     back = [tmp_path / "restored" / d.relative_to(root) for d in dirs]
-    with caplog.at_level(logging.INFO, logger="rmsprl.seed_group"):
+    with caplog.at_level(logging.INFO, logger="rmsprl.loop.seed_group"):
         group(6, back)
     assert "resuming seeds [1, 2] from iteration 4 of 6" in caplog.text  # not started again
     straight = [tmp_path / "straight" / f"seed{s}" for s in (1, 2)]
@@ -180,11 +181,11 @@ def test_a_place_holding_what_rmsprl_did_not_write_is_refused_and_kept(tmp_path,
 
 
 def _killed(tmp_path, code: str, *args: str) -> None:
-    """``python -m rmsprl.keep *args`` SIGKILLed where ``code`` (run first) says."""
+    """``python -m rmsprl.rundir.keep *args`` SIGKILLed where ``code`` (run first) says."""
     script = tmp_path / "killed.py"
     script.write_text(
         "import os, signal, sys, shutil, tarfile\n"
-        "from rmsprl import keep\n"
+        "from rmsprl.rundir import keep\n"
         "def die():\n    os.kill(os.getpid(), signal.SIGKILL)\n"
         f"{code}\n"
         "keep.main(sys.argv[1:])\n"

@@ -5,8 +5,8 @@ import csv
 import pytest
 from conftest import CONF, TINY
 
-from rmsprl.build import build_runner
-from rmsprl.run_files import metric_columns
+from rmsprl.app.build import build_runner
+from rmsprl.rundir.layout import metric_columns
 
 TEACHERS = sorted(p.stem for p in (CONF / "teacher").glob("*.yaml"))
 CASES = {"swimmer": 2, "halfcheetah": 3}

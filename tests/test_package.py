@@ -93,8 +93,8 @@ def test_the_installed_app_finds_its_sweeps_and_launcher(installed):
 
 
 def test_no_module_of_the_package_imports_the_entry_point():
-    """The job's life is `rmsprl.jobs`'s: the entry point `rmsprl.__main__` is imported by
-    nothing in the package (a launcher's worker process imports `rmsprl.jobs` instead)."""
+    """The job's life is `rmsprl.app.jobs`'s: the entry point `rmsprl.__main__` is imported by
+    nothing in the package (a launcher's worker process imports `rmsprl.app.jobs` instead)."""
     package = REPO / "rmsprl"
     importers = [
         str(path.relative_to(REPO))
@@ -110,13 +110,13 @@ def test_no_module_of_the_package_imports_the_entry_point():
 
 # What trains or steps an env: rmsprl's learners, loop and envs, and the libraries they run on.
 TRAINING_MODULES = (
-    "rmsprl.batched_sac",
-    "rmsprl.sbx_sac",
-    "rmsprl.runner",
-    "rmsprl.seed_group",
-    "rmsprl.curriculum",
-    "rmsprl.callbacks",
-    "rmsprl.evaluation",
+    "rmsprl.learners.batched_sac",
+    "rmsprl.learners.sbx_sac",
+    "rmsprl.loop.runner",
+    "rmsprl.loop.seed_group",
+    "rmsprl.loop.curriculum",
+    "rmsprl.loop.callbacks",
+    "rmsprl.loop.evaluation",
     "rmsprl.envs",
     "gymnasium",
     "stable_baselines3",
@@ -150,4 +150,6 @@ def test_the_analysis_reads_run_directories_and_trains_nothing():
         for path in (REPO / "rmsprl" / "analysis").rglob("*.py")
     }
     assert {k: v for k, v in offending.items() if v} == {}
-    assert "rmsprl.batched_sac" in imported_modules(REPO / "bench" / "learner_equivalence.py")
+    assert "rmsprl.learners.batched_sac" in imported_modules(
+        REPO / "bench" / "learner_equivalence.py"
+    )

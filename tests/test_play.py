@@ -9,9 +9,9 @@ import pytest
 from conftest import REPO, TINY, run_app
 from PIL import Image
 
-from rmsprl import play
+from rmsprl.app import play
 from rmsprl.envs.mujoco_base import FLAG_COLOURS
-from rmsprl.run_files import read_metrics
+from rmsprl.rundir.layout import read_metrics
 
 EVALUATED = [o for o in TINY if not o.startswith(("runner.eval_every", "evaluation.episodes"))]
 EVALUATED += ["runner.eval_every=1", "evaluation.episodes=3", "evaluation.deterministic=true"]
@@ -52,7 +52,7 @@ def test_the_final_checkpoint_holds_the_final_policy(two_door_run):
 
 def cli(*args):
     return subprocess.run(
-        [sys.executable, "-m", "rmsprl.play", *map(str, args)],
+        [sys.executable, "-m", "rmsprl.app.play", *map(str, args)],
         cwd=REPO, capture_output=True, text=True, timeout=300,
     )  # fmt: skip
 
@@ -95,7 +95,7 @@ def test_a_mujoco_render_draws_the_flags(env_id, context):
 
 
 def test_a_seed_groups_checkpoint_plays(tmp_path):
-    pytest.importorskip("rmsprl.batched_sac", exc_type=ImportError)
+    pytest.importorskip("rmsprl.learners.batched_sac", exc_type=ImportError)
     run_dir = tmp_path / "run"
     assert run_app(*EVALUATED, "learner=batched_sac", run_dir=run_dir).returncode == 0
     (final,) = (run_dir / "checkpoints").iterdir()
@@ -215,7 +215,7 @@ def test_a_mujoco_video_without_off_screen_gl_is_one_line_naming_the_packages(tm
     hide.mkdir()
     (hide / "sitecustomize.py").write_text("import sys\nsys.modules['OpenGL.EGL'] = None\n")
     done = subprocess.run(
-        [sys.executable, "-m", "rmsprl.play", str(run_dir), "--video", str(tmp_path / "x.gif")],
+        [sys.executable, "-m", "rmsprl.app.play", str(run_dir), "--video", str(tmp_path / "x.gif")],
         cwd=REPO, capture_output=True, text=True, timeout=300,
         env={**os.environ, "PYTHONPATH": str(hide), "MUJOCO_GL": "egl"},
     )  # fmt: skip

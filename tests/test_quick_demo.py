@@ -6,7 +6,7 @@ Slow (about 2–5 minutes): kept out of CI, run with `make test-slow`.
 import numpy as np
 import pytest
 
-from rmsprl.build import build_runner
+from rmsprl.app.build import build_runner
 
 
 @pytest.mark.slow

@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 from conftest import TINY, interrupt_after, metrics_rows, resumable
 
-from rmsprl import run_files
-from rmsprl.build import build_runner
-from rmsprl.checkpoint import CheckpointError, latest_checkpoint, read_checkpoint
+from rmsprl.app.build import build_runner
 from rmsprl.errors import RunError
+from rmsprl.rundir import layout
+from rmsprl.rundir.checkpoint import CheckpointError, latest_checkpoint, read_checkpoint
 
 REPO = Path(__file__).resolve().parent.parent
 RESUMABLE = resumable(6)
@@ -55,7 +55,7 @@ def test_a_finished_run_grows_to_the_rows_of_a_longer_run(compose_config, tmp_pa
 
 
 def test_runner_iterations_is_not_part_of_the_run_directory():
-    assert run_files.override_suffix(["runner.iterations=400", "teacher.epsilon=0.1"]) == (
+    assert layout.override_suffix(["runner.iterations=400", "teacher.epsilon=0.1"]) == (
         "teacher.epsilon=0.1"
     )
 
@@ -184,7 +184,7 @@ def test_the_default_run_directory_is_checked_without_a_warning(tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [
         "rmsprl: invalid config: hydra.run.dir: cannot write to outputs/two_door/rm_sprl/quick/"
-        f"seed1/{run_files.override_suffix(overrides)} (Not a directory); "
+        f"seed1/{layout.override_suffix(overrides)} (Not a directory); "
         "allowed: a directory this user can create and write"
     ]
 
@@ -298,7 +298,7 @@ def test_a_run_recorded_with_a_moved_target_is_the_same_run(compose_config, tmp_
     from omegaconf import OmegaConf
 
     from rmsprl.errors import ConfigError
-    from rmsprl.run_directory import check_same_config
+    from rmsprl.rundir.planning import check_same_config
 
     config = OmegaConf.to_container(compose_config(*RESUMABLE), resolve=True)
     assert config["mapping"]["_target_"] == "rmsprl.reward_machines.derive.expert_mapping"
@@ -308,3 +308,75 @@ def test_a_run_recorded_with_a_moved_target_is_the_same_run(compose_config, tmp_
     recorded["mapping"]["_target_"] = "rmsprl.check_mapping.derived_mapping"
     with pytest.raises(ConfigError, match="mapping._target_"):
         check_same_config(config, recorded, tmp_path, "run_config.yaml")
+
+
+def _old_module(module_name: str) -> str | None:
+    """The name a module had before issue 38's move (None for one that did not move)."""
+    for old, new in layout.MOVED_MODULES.items():
+        if module_name == new or module_name.startswith(new + "."):
+            return old + module_name[len(new) :]
+    return None
+
+
+def _as_recorded_target(line: str) -> str:
+    """A ``_target_: <name>`` line of a config with the name before the move."""
+    key, _, target = line.partition(": ")
+    module, _, attribute = target.rpartition(".")
+    old = _old_module(module) if key.strip() == "_target_" else None
+    return f"{key}: {old}.{attribute}" if old else line
+
+
+def _as_recorded_before_the_move(state_file: Path) -> None:
+    """Pickle ``state_file`` again as the code before the move would have: each class and
+    function of a moved module under the module's old name."""
+    import pickle
+
+    moved = {m: old for m in list(sys.modules) if (old := _old_module(m)) is not None}
+    renamed = [
+        (value, name)
+        for name in moved
+        for value in vars(sys.modules[name]).values()
+        if getattr(value, "__module__", None) == name
+    ]
+    with state_file.open("rb") as f:
+        state = pickle.load(f)
+    sys.modules.update({old: sys.modules[name] for name, old in moved.items()})
+    try:
+        for value, name in renamed:
+            value.__module__ = moved[name]
+        data = pickle.dumps(state)
+    finally:
+        for value, name in renamed:
+            value.__module__ = name
+        for old in moved.values():
+            del sys.modules[old]
+    state_file.write_bytes(data)
+
+
+def test_a_run_started_before_the_modules_moved_resumes_to_the_same_rows(
+    compose_config, tmp_path, reference
+):
+    """Its config names the callables by their old modules (rmsprl.loop.runner was
+    rmsprl.runner, …) and its checkpoint pickled its classes under them: the run resumes."""
+    import json
+
+    from rmsprl.rundir import atomic
+
+    with pytest.raises(KeyboardInterrupt):
+        build_runner(compose_config(*RESUMABLE), tmp_path).run(writers=interrupt_after(4))
+    config = tmp_path / layout.RUN_CONFIG_FILE
+    text = "\n".join(_as_recorded_target(line) for line in config.read_text().splitlines())
+    assert "_target_: rmsprl.runner.CurriculumRunner" in text
+    assert "_target_: rmsprl.loop.evaluation" not in text
+    config.write_text(text)
+    checkpoint = latest_checkpoint(tmp_path)
+    state_file = checkpoint / layout.STATE_FILE
+    _as_recorded_before_the_move(state_file)
+    data = state_file.read_bytes()
+    assert b"rmsprl.episodes" in data and b"rmsprl.loop.episodes" not in data
+    manifest = json.loads((checkpoint / layout.MANIFEST_FILE).read_text())
+    manifest["files"][layout.STATE_FILE] = atomic.file_record(state_file)
+    (checkpoint / layout.MANIFEST_FILE).write_text(json.dumps(manifest))
+    rows = build_runner(compose_config(*RESUMABLE), tmp_path).run()
+    assert [r["iteration"] for r in rows] == [1, 2, 3, 4, 5, 6]
+    assert metrics_rows(tmp_path) == reference

@@ -22,8 +22,8 @@ from conftest import (
     strace,
 )
 
-from rmsprl.build import build_runner
-from rmsprl.run_files import FAILED, FINISHED, read_metrics, run_status
+from rmsprl.app.build import build_runner
+from rmsprl.rundir.layout import FAILED, FINISHED, read_metrics, run_status
 
 # Three iterations of 203 steps: checkpoints after iterations 1 and 2, the final files after
 # iteration 3.

@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 
 import rmsprl  # noqa: F401  (registers the env ids)
-from rmsprl.callbacks import IterationLog
 from rmsprl.distributions import GaussianContextDistribution
 from rmsprl.envs.two_door import SUPPLEMENT_BOX, TWO_DOOR_MACHINE, TwoDoorEnv
-from rmsprl.episodes import CurriculumWrapper, EpisodeBatch
 from rmsprl.errors import ConfigError
-from rmsprl.evaluation import Evaluator
+from rmsprl.loop.callbacks import IterationLog
+from rmsprl.loop.episodes import CurriculumWrapper, EpisodeBatch
+from rmsprl.loop.evaluation import Evaluator
 
 # The supplement's layout: equal action bins, the box at columns 15..19, rows 20..24.
 SUPPLEMENT = {"action_map": "equal_bins", "box": SUPPLEMENT_BOX}
@@ -89,7 +89,7 @@ def test_evaluator_uses_fixed_contexts_and_scores_success():
 def test_a_disabled_progress_bar_is_moved_every_256_steps_not_every_step():
     from tqdm import tqdm
 
-    from rmsprl.callbacks import ProgressBarCallback
+    from rmsprl.loop.callbacks import ProgressBarCallback
 
     bar = tqdm(total=10_000, disable=True)  # progress_bar=false: its own count stays 0
     updates = []
@@ -121,7 +121,7 @@ def test_the_iteration_log_shows_a_kl_on_the_target_as_0():
 
 
 def test_a_finished_run_ends_with_a_summary_of_what_moved_and_what_to_do_next():
-    from rmsprl.callbacks import run_summary
+    from rmsprl.loop.callbacks import run_summary
 
     first = _row(iteration=1, env_steps=100, teacher_mean_0=0.5, kl_to_target=4.64)
     last = _row(iteration=1, env_steps=1, teacher_mean_0=2.0, kl_to_target=3e-12,

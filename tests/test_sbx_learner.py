@@ -13,10 +13,10 @@ import flax.linen as nn
 import pytest
 from conftest import TINY, metrics_rows, resumable, resumed_after_interruption, run_app
 
-from rmsprl.build import build_runner
+from rmsprl.app.build import build_runner
 from rmsprl.errors import ConfigError
-from rmsprl.run_files import FINISHED, run_status
-from rmsprl.sbx_sac import SAC, flax_activation
+from rmsprl.learners.sbx_sac import SAC, flax_activation
+from rmsprl.rundir.layout import FINISHED, run_status
 
 SBX = ["learner=sbx_sac"]
 # As in test_resume.py: iteration boundaries fall inside rollouts (203 is no multiple of the
@@ -91,7 +91,7 @@ def test_bad_learner_config_stops_with_one_line(tmp_path, override, expected):
     assert len(errors) == 1 and expected in errors[0], output
 
 
-@pytest.mark.parametrize("module", ["rmsprl.sbx_sac", "rmsprl.batched_sac"])
+@pytest.mark.parametrize("module", ["rmsprl.learners.sbx_sac", "rmsprl.learners.batched_sac"])
 def test_the_jax_learners_run_xla_on_one_thread_and_keep_the_users_flags(module):
     command = f"import os, {module}, jax; print(os.environ['XLA_FLAGS'])"
     env = {**os.environ, "XLA_FLAGS": "--xla_dump_to=/tmp/none"}

@@ -1,4 +1,4 @@
-"""Seed groups (rmsprl/seed_group.py, learner=batched_sac): each seed's run directory is a single
+"""Seed groups (loop/seed_group.py, learner=batched_sac): each seed's run directory is a single
 run's, a seed learns the same alone and in any group, and a group resumes exactly."""
 
 import json
@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 from conftest import REPO, compose_overrides, interrupt_after, metrics_rows, resumable, strace
 
-pytest.importorskip("rmsprl.batched_sac", exc_type=ImportError)  # the sbx extra
+pytest.importorskip("rmsprl.learners.batched_sac", exc_type=ImportError)  # the sbx extra
 
-from rmsprl import run_files  # noqa: E402
-from rmsprl.build import build_group, build_runner  # noqa: E402
-from rmsprl.checkpoint import latest_checkpoint  # noqa: E402
-from rmsprl.run_files import CHECKPOINTS_DIR, METRICS_FILE, read_metrics  # noqa: E402
+from rmsprl.app.build import build_group, build_runner  # noqa: E402
+from rmsprl.rundir import layout  # noqa: E402
+from rmsprl.rundir.checkpoint import latest_checkpoint  # noqa: E402
+from rmsprl.rundir.layout import CHECKPOINTS_DIR, METRICS_FILE, read_metrics  # noqa: E402
 
 GROUP = [*resumable(4), "learner=batched_sac"]
 
@@ -122,7 +122,7 @@ def test_the_run_directory_is_a_single_runs(tmp_path):
         (single / "metrics.csv").read_text().splitlines()[0]
     )
     assert sorted(os.listdir(seeded / CHECKPOINTS_DIR)) == ["iteration_000004"]  # the final one
-    assert "rmsprl.seed_group.SeedGroupRunner" in (seeded / "run_config.yaml").read_text()
+    assert "rmsprl.loop.seed_group.SeedGroupRunner" in (seeded / "run_config.yaml").read_text()
     model = SAC.load(seeded / "policy.zip", device="cpu")
     obs = model.observation_space.sample()
     action, _ = model.predict(obs, deterministic=True)
@@ -326,10 +326,10 @@ def test_a_full_disk_at_one_seeds_final_checkpoint_fails_that_seed_alone(tmp_pat
     """Seed 1 finishes (its marker written); then seed 2's final checkpoint hits a full disk.
     Seed 1 stays finished, its job completed and no failure recorded; seed 2 failed, in one
     line naming its file, and resumes to the whole run."""
-    from rmsprl.run_files import FINISHED, run_status
+    from rmsprl.rundir.layout import FINISHED, run_status
 
     command = multirun(tmp_path, "1,2", "hydra/launcher=seed_groups")
-    seed2 = run_files.run_directory(
+    seed2 = layout.run_directory(
         tmp_path, "two_door", "rm_sprl", "quick", 2, [o for o in LAUNCH if "=" in o]
     )
     final = seed2 / "checkpoints" / ".incomplete-iteration_000006" / "state.pkl"

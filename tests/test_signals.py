@@ -1,5 +1,5 @@
 """A scheduler's warning signal (USR1/USR2) that comes while a run-directory file is written
-is delivered once the file is in place (rmsprl.signals, used by rmsprl.atomic.replacing):
+is delivered once the file is in place (rundir.signals, used by rundir.atomic.replacing):
 submitit's handler requeues and exits from where the signal lands, and inside a checkpoint's
 write that turned a requeue into a failed job."""
 
@@ -8,7 +8,7 @@ import signal
 
 import pytest
 
-from rmsprl import atomic, signals
+from rmsprl.rundir import atomic, signals
 
 
 @pytest.fixture

@@ -18,7 +18,7 @@ from omegaconf import OmegaConf
 
 from rmsprl.analysis.stats import normalized_area, settled_at
 from rmsprl.analysis.sweep_report import Criterion, load_sweep, main, rank_settings
-from rmsprl.run_files import write_marker
+from rmsprl.rundir.layout import write_marker
 
 # Supplement B.1 (SPEC §4): the self-paced grid every case shares, K_OFFSET and ζ per case,
 # and the GoalGAN and ALP-GMM grids.

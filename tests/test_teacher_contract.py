@@ -32,11 +32,11 @@ from conftest import (
 )
 from hydra.utils import instantiate
 
-from rmsprl.build import build_runner
+from rmsprl.app.build import build_runner
 from rmsprl.distributions import GaussianContextDistribution
-from rmsprl.episodes import Episode
 from rmsprl.errors import ConfigError
-from rmsprl.run_files import metric_columns
+from rmsprl.loop.episodes import Episode
+from rmsprl.rundir.layout import metric_columns
 from rmsprl.teachers import ALPGMMTeacher, GoalGANTeacher, Teacher
 
 SELF_PACED = ("spdl", "intermediate_sprl", "rm_sprl", "rm_sprl_published")

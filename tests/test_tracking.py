@@ -1,4 +1,4 @@
-"""Experiment tracking (rmsprl/tracking.py, ``tracking=mlflow|wandb``): a run's config,
+"""Experiment tracking (rmsprl/app/tracking.py, ``tracking=mlflow|wandb``): a run's config,
 metrics.csv's columns per iteration and its final files, read back with MLflow's own client
 (and W&B's offline run file); a resumed run continues its tracked run, each iteration logged
 once; each seed of a seed group its own run, the seeds of a setting tagged alike."""
@@ -12,8 +12,9 @@ from pathlib import Path
 import pytest
 from conftest import TINY, compose_overrides, interrupt_after, resumable, run_app
 
-from rmsprl import build, jobs, run_files
-from rmsprl.run_directory import RESUME
+from rmsprl.app import build, jobs
+from rmsprl.rundir import layout
+from rmsprl.rundir.planning import RESUME
 
 mlflow = pytest.importorskip("mlflow")  # the tracking extra
 
@@ -49,7 +50,7 @@ def history(uri: str, run_id: str, key: str) -> list[tuple[int, float]]:
 
 
 def numbers(run_dir: Path) -> list[dict]:
-    return run_files.read_rows(run_dir / run_files.METRICS_FILE)
+    return layout.read_rows(run_dir / layout.METRICS_FILE)
 
 
 def test_a_tracked_run_is_in_mlflow_with_its_config_metrics_and_final_files(tmp_path, store):
@@ -63,7 +64,7 @@ def test_a_tracked_run_is_in_mlflow_with_its_config_metrics_and_final_files(tmp_
         assert run[f"params.{key}"] == value, key
     assert run["tags.setting"].startswith("two_door/spdl/quick")
     # The run's own resolved config, flattened: every scalar of run_config.yaml.
-    config = run_files.saved_config(run_dir)
+    config = layout.saved_config(run_dir)
     assert run["params.teacher.epsilon"] == str(config["teacher"]["epsilon"])
     assert run["params.runner.n_step"] == "200" and "params.tracking._target_" not in run
     rows = numbers(run_dir)
@@ -82,16 +83,16 @@ def test_a_tracked_run_is_in_mlflow_with_its_config_metrics_and_final_files(tmp_
     )
     assert (artifacts / "teacher.json").read_bytes() == (run_dir / "teacher.json").read_bytes()
     assert (artifacts / "policy.zip").read_bytes() == (run_dir / "policy.zip").read_bytes()
-    record = json.loads((run_dir / run_files.TRACKING_FILE).read_text())
+    record = json.loads((run_dir / layout.TRACKING_FILE).read_text())
     assert record["mlflow"] == {"tracking_uri": store, "run_id": run["run_id"]}
-    assert run_files.TRACKING_FILE in run_files.RUN_DIRECTORY_NAMES
+    assert layout.TRACKING_FILE in layout.RUN_DIRECTORY_NAMES
 
 
 def test_without_a_tracking_uri_the_store_is_a_file_store_under_the_run_root(tmp_path, monkeypatch):
     monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
     monkeypatch.setenv("MLFLOW_ALLOW_FILE_STORE", "true")
     root = tmp_path / "outputs"
-    run_dir = run_files.run_directory(root, "two_door", "rm_sprl", "quick", 1, TINY)
+    run_dir = layout.run_directory(root, "two_door", "rm_sprl", "quick", 1, TINY)
     # The run's path holds '=' and ',' (its overrides): quoted for Hydra's override parser.
     done = run_app(*TINY, "tracking=mlflow", run_dir=f"'{run_dir}'")
     assert done.returncode == 0, done.stderr[-3000:]
@@ -104,11 +105,11 @@ def test_tracking_changes_neither_the_runs_config_nor_its_directory():
     tracked, untracked = (compose_overrides(*TINY, f"tracking={t}") for t in ("mlflow", "none"))
     assert build.run_config(tracked) == build.run_config(untracked)
     assert "tracking" not in build.run_config(tracked)
-    assert run_files.override_suffix(["tracking=mlflow", "tracking.experiment=x", "seed=2"]) == ""
+    assert layout.override_suffix(["tracking=mlflow", "tracking.experiment=x", "seed=2"]) == ""
 
 
 def _start(overrides: list[str], run_dir: Path):
-    """A run of ``overrides`` as :func:`rmsprl.jobs.run` runs it: the runner, its plan and
+    """A run of ``overrides`` as :func:`rmsprl.app.jobs.run` runs it: the runner, its plan and
     its tracked run (outside Hydra: the run root is the run directory's parent)."""
     cfg = compose_overrides(*overrides)
     run_dir.mkdir(parents=True, exist_ok=True)  # as the app's lock makes it
@@ -180,12 +181,12 @@ def test_tracking_mlflow_without_mlflow_is_refused_in_one_line_before_any_work(t
         "rmsprl: invalid config: tracking: mlflow is not installed; install it: make install "
         f"EXTRAS=dev,tracking (or pip install -e '.[tracking]') in {REPO}; or tracking=none"
     )
-    assert not (run_dir / run_files.METRICS_FILE).exists()
-    assert not (run_dir / run_files.RUN_CONFIG_FILE).exists()
+    assert not (run_dir / layout.METRICS_FILE).exists()
+    assert not (run_dir / layout.RUN_CONFIG_FILE).exists()
 
 
 def test_each_seed_of_a_seed_group_is_its_own_mlflow_run_tagged_with_its_setting(tmp_path, store):
-    pytest.importorskip("rmsprl.batched_sac", exc_type=ImportError)  # the sbx extra
+    pytest.importorskip("rmsprl.learners.batched_sac", exc_type=ImportError)  # the sbx extra
     import subprocess
 
     from conftest import REPO
@@ -207,8 +208,7 @@ def test_each_seed_of_a_seed_group_is_its_own_mlflow_run_tagged_with_its_setting
             {r["iteration"]: r["train_return"] for r in rows}
         )
         assert (
-            json.loads((run_dir / run_files.TRACKING_FILE).read_text())["mlflow"]["run_id"]
-            == run_id
+            json.loads((run_dir / layout.TRACKING_FILE).read_text())["mlflow"]["run_id"] == run_id
         )
 
 
@@ -247,7 +247,7 @@ def test_wandb_runs_offline_under_the_run_root_and_a_resumed_run_continues_it(
     monkeypatch.setenv("WANDB_SILENT", "true")
     run_dir = tmp_path / "run"
     rows = _interrupted_then_resumed([*resumable(4), "tracking=wandb"], run_dir)
-    run_id = json.loads((run_dir / run_files.TRACKING_FILE).read_text())["wandb"]["run_id"]
+    run_id = json.loads((run_dir / layout.TRACKING_FILE).read_text())["wandb"]["run_id"]
     files = sorted((tmp_path / "wandb").glob(f"offline-run-*-{run_id}*/run-{run_id}.wandb"))
     assert len(files) == 2  # the first part and the resumed one, one W&B run
     steps, logged, groups = [], {}, set()

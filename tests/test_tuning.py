@@ -1,4 +1,4 @@
-"""Tuning with Optuna (rmsprl.tuning, ``hydra/sweeper=tpe``): the search space is the sweep's
+"""Tuning with Optuna (rmsprl.tuning.tuner, ``hydra/sweeper=tpe``): the search space is the sweep's
 grid without the seed; trials run in rungs and are pruned on their seed-mean curve; pruned runs
 are marked and never ranked; a setting asked for twice is run once; the study resumes from
 SQLite, trials interrupted mid-rung included; and the whole thing runs through Hydra."""
@@ -19,7 +19,7 @@ from rmsprl.analysis.sweep_report import Criterion
 from rmsprl.analysis.sweep_report import main as sweep_report_main
 from rmsprl.analysis.tuning_study import main as tuning_study_main
 from rmsprl.analysis.tuning_study import measure, random_search_rank
-from rmsprl.run_files import (
+from rmsprl.rundir.layout import (
     FINISHED,
     PRUNED,
     PRUNED_FILE,
@@ -30,7 +30,7 @@ from rmsprl.run_files import (
     write_marker,
     write_pruned,
 )
-from rmsprl.tuning import (
+from rmsprl.tuning.tuner import (
     Budget,
     Outcome,
     Tuner,

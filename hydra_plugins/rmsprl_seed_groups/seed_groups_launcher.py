@@ -1,12 +1,13 @@
 """``hydra/launcher=seed_groups``: a multirun's seeds of one setting trained in one process.
 
 The jobs of a multirun that differ only in ``seed`` run as one seed group
-(:mod:`rmsprl.seed_group`) when their learner trains seeds in lockstep (``learner=batched_sac``);
-any other job runs alone, as Hydra's basic launcher runs it. ``n_jobs`` groups run at once, each
-in its own process (joblib's loky backend, as Hydra's joblib launcher), each process pinned to a
-core of its own while it runs a group (``pin_cores``, :func:`rmsprl.cores.claimed_core`: side by
-side, unpinned groups get in each other's way); ``n_jobs=1`` runs them one after another in this
-process. What a group does is :mod:`rmsprl.seed_group_jobs`'s.
+(:mod:`rmsprl.loop.seed_group`) when their learner trains seeds in lockstep
+(``learner=batched_sac``); any other job runs alone, as Hydra's basic launcher runs it. ``n_jobs``
+groups run at once, each in its own process (joblib's loky backend, as Hydra's joblib launcher),
+each process pinned to a core of its own while it runs a group (``pin_cores``,
+:func:`rmsprl.app.cores.claimed_core`: side by side, unpinned groups get in each other's way);
+``n_jobs=1`` runs them one after another in this process. What a group does is
+:mod:`rmsprl.app.seed_group_jobs`'s.
 """
 
 # No `from __future__ import annotations`: Hydra loads plugin modules without sys.modules,
@@ -90,7 +91,7 @@ class SeedGroupsLauncher(Launcher):
         self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int
     ) -> tuple[list[DictConfig], list[list[int]]]:
         """The jobs' sweep configs, and the groups they run in (indices into the configs)."""
-        from rmsprl import seed_group_jobs
+        from rmsprl.app import seed_group_jobs
 
         assert self.config is not None and self.hydra_context is not None
         setup_globals()
@@ -131,8 +132,8 @@ class SeedGroupsLauncher(Launcher):
     ) -> list[JobReturn]:
         import contextlib
 
-        from rmsprl import jobs, seed_group_jobs
-        from rmsprl.cores import claimed_core
+        from rmsprl.app import jobs, seed_group_jobs
+        from rmsprl.app.cores import claimed_core
 
         if launched_by is not None and launched_by != os.getpid():  # a worker process
             jobs.end_with(launched_by)

@@ -2,7 +2,7 @@
 
 Each trial is one setting drawn by the sampler (TPE) from the grid's values, run for every seed
 of the sweep and measured in rungs, where the pruner may stop it; the study is kept in SQLite
-and a rerun continues it. What a study does is :mod:`rmsprl.tuning`'s; this class reads its
+and a rerun continues it. What a study does is :mod:`rmsprl.tuning.tuner`'s; this class reads its
 settings and hands the trials' jobs to the sweep's launcher.
 """
 
@@ -70,7 +70,7 @@ class TPESweeper(Sweeper):
         sampler: Any,
         pruner: Any,
     ) -> None:
-        from rmsprl.tuning import Budget
+        from rmsprl.tuning.tuner import Budget
 
         self.params = None if params is None else {str(k): str(v) for k, v in params.items()}
         self.study_name = study_name
@@ -96,28 +96,28 @@ class TPESweeper(Sweeper):
         )
 
     def sweep(self, arguments: List[str]) -> None:
-        from rmsprl import tuning
         from rmsprl.analysis.sweep_report import Criterion
+        from rmsprl.tuning import tuner
 
         assert self.config is not None
-        space = tuning.search_space(self.params, arguments)
-        given = [] if space.iterations is None else [f"{tuning.ITERATIONS_KEY}={space.iterations}"]
+        space = tuner.search_space(self.params, arguments)
+        given = [] if space.iterations is None else [f"{tuner.ITERATIONS_KEY}={space.iterations}"]
         first = self._job_config(
             [*space.fixed, *(f"{k}={v[0]}" for k, v in space.dimensions.items()), *given]
         )
-        rungs = tuning.rung_iterations(
+        rungs = tuner.rung_iterations(
             int(first.runner.iterations), int(first.runner.eval_every), self.rung_shares
         )
-        tuning.check_study_settings(
+        tuner.check_study_settings(
             self.study_name, self.storage, self.metric, _teacher_metrics(first)
         )
         sweep_dir = Path(str(self.config.hydra.sweep.dir))
-        with tuning.exclusive_study(sweep_dir, self.study_name):
+        with tuner.exclusive_study(sweep_dir, self.study_name):
             OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
-            study = tuning.open_study(self.study_name, self.storage, self.sampler, self.pruner)
+            study = tuner.open_study(self.study_name, self.storage, self.sampler, self.pruner)
             log.info("tpe sweeper: study %r in %s", self.study_name, self.storage)
-            log.info("tpe sweeper: %s", tuning.describe(space, rungs, self.budget))
-            tuning.Tuner(
+            log.info("tpe sweeper: %s", tuner.describe(space, rungs, self.budget))
+            tuner.Tuner(
                 study=study,
                 space=space,
                 rungs=rungs,
@@ -148,7 +148,7 @@ class TPESweeper(Sweeper):
         return self._dirs[key]
 
     def _launch(self, jobs: List[List[str]]) -> List[Any]:
-        from rmsprl.tuning import Outcome
+        from rmsprl.tuning.tuner import Outcome
 
         returns = self.launcher.launch(jobs, initial_job_idx=self.job_idx)
         self.job_idx += len(jobs)
@@ -165,7 +165,7 @@ def _teacher_metrics(cfg: DictConfig) -> tuple:
     """The extra ``metrics.csv`` columns of the job's teacher class (its ``extra_metrics``)."""
     from hydra.utils import get_class
 
-    from rmsprl import targets
+    from rmsprl.app import targets
 
     name = OmegaConf.select(cfg, "teacher._target_")
     if not isinstance(name, str) or not targets.is_allowed(name):

@@ -72,8 +72,8 @@ from rmsprl.analysis.stats import (
     median_reached,
     nan_median,
 )
-from rmsprl.provenance import git_commit
-from rmsprl.run_files import MISSING, saved_config, saved_learner
+from rmsprl.rundir.layout import MISSING, saved_config, saved_learner
+from rmsprl.rundir.provenance import git_commit
 
 log = logging.getLogger(__name__)
 

@@ -1,7 +1,7 @@
 """Launching the runs a figure or table needs: one Hydra multirun per case, in a subprocess.
 
 The runs are started as ``python -m rmsprl -m …``, never imported, so the analysis loads no
-training code. They write where single runs write (:func:`rmsprl.run_files.run_directory`):
+training code. They write where single runs write (:func:`rmsprl.rundir.layout.run_directory`):
 finished runs are skipped, unfinished ones resume.
 """
 
@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from rmsprl.analysis.runs import find_runs
-from rmsprl.run_files import MISSING
+from rmsprl.rundir.layout import MISSING
 
 log = logging.getLogger(__name__)
 

@@ -29,7 +29,6 @@ import pandas as pd
 from omegaconf import OmegaConf
 from scipy import stats as scipy_stats
 
-from rmsprl import atomic
 from rmsprl.analysis.comparisons import mean_effect, rank_effect
 from rmsprl.analysis.markdown import markdown_table
 from rmsprl.analysis.plots import LineStyle, plot_band
@@ -40,6 +39,7 @@ from rmsprl.analysis.stats import (
     reach_time_test,
     reached_count_test,
 )
+from rmsprl.rundir import atomic
 
 log = logging.getLogger(__name__)
 
@@ -292,7 +292,7 @@ def read_app_runs(
     lengths are compared at the same budget; a run that has not reached it is refused, since
     its last value would pass for a final one, unless ``short`` is a list: then the run is
     left out and named in it (``learner seed N: K iterations``)."""
-    from rmsprl.run_files import METRICS_FILE, read_rows
+    from rmsprl.rundir.layout import METRICS_FILE, read_rows
 
     rows = []
     for learner, root in sweep_dirs.items():
@@ -403,9 +403,10 @@ def main(argv: list[str] | None = None) -> None:
     curves = pd.read_csv(out / CURVES_FILE)
     if "settings" in made:
         intro = (
-            "SB3's SAC and the seed-batched SAC (`rmsprl/batched_sac/`, `seed_axis=map`) with "
-            f"the settings below (`conf/learner_study/{made.study}.yaml`). Rebuild: `python -m "
-            f"rmsprl.analysis.learner_equivalence {made.study} --no-run --out {out}`.\n\n"
+            "SB3's SAC and the seed-batched SAC (`rmsprl/learners/batched_sac/`, `seed_axis=map`) "
+            f"with the settings below (`conf/learner_study/{made.study}.yaml`). Rebuild: "
+            f"`python -m rmsprl.analysis.learner_equivalence {made.study} --no-run --out {out}`."
+            "\n\n"
             + "".join(f"- {LEARNERS[k]}: {v:.0f} s of wall time\n" for k, v in made.wall_s.items())
         )
         title = str(made.study)

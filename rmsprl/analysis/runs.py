@@ -2,8 +2,8 @@
 
 A single run (``python -m rmsprl …``) and a multirun (``python -m rmsprl -m …``) write to the
 same place, ``outputs/<case>/<teacher>/<budget>/seed<seed>[/<other overrides>]``
-(:func:`rmsprl.run_files.run_directory`), so figures and tables find runs by what they are,
-whichever command made them; whether a run finished is :func:`rmsprl.run_files.run_status`.
+(:func:`rmsprl.rundir.layout.run_directory`), so figures and tables find runs by what they are,
+whichever command made them; whether a run finished is :func:`rmsprl.rundir.layout.run_status`.
 The statistics are :mod:`rmsprl.analysis.stats`'s; this module only gathers their inputs.
 """
 
@@ -19,7 +19,7 @@ from omegaconf import OmegaConf
 
 from rmsprl import CONF_DIR
 from rmsprl.analysis.stats import median_iqr
-from rmsprl.run_files import (
+from rmsprl.rundir.layout import (
     FAILURE_FILE,
     FINISHED,
     METRICS_FILE,

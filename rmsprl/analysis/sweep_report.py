@@ -16,7 +16,7 @@ ranking and writes, under ``<sweep>/report/``:
 A job is *failed* when its directory holds ``failure.json`` (written by ``rmsprl`` when a run
 stops on bad input, a run error or an exception) or final files that are not the ones its
 ``finished.json`` names, *finished* when its ``finished.json`` and every file it names are
-intact (``rmsprl.run_files``), and *incomplete* otherwise (still running, or killed — rerunning
+intact (``rmsprl.rundir.layout``), and *incomplete* otherwise (still running, or killed — rerunning
 the sweep resumes it).
 """
 
@@ -37,10 +37,11 @@ import pandas as pd
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf
 
-from rmsprl import CONF_DIR, atomic
+from rmsprl import CONF_DIR
 from rmsprl.analysis.markdown import markdown_table, section
 from rmsprl.analysis.stats import normalized_area, settled_at
-from rmsprl.run_files import (
+from rmsprl.rundir import atomic
+from rmsprl.rundir.layout import (
     FAILED,
     FINISHED,
     HYDRA_DIR,
@@ -352,7 +353,7 @@ def write_report(sweep: Sweep, ranking: pd.DataFrame, out: Path) -> list[Path]:
 
 
 def _pruned(counts: pd.Series) -> str:
-    """ ", N pruned" when a tuning study stopped some of the jobs early (rmsprl.tuning)."""
+    """ ", N pruned" when a tuning study stopped some of the jobs early (rmsprl.tuning.tuner)."""
     return (
         f", {counts[PRUNED]} pruned (stopped early by a tuning study)" if PRUNED in counts else ""
     )

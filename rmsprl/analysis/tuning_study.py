@@ -7,7 +7,7 @@ against the env steps it spent.
 
 ``GRID_DIR`` holds a grid run in full (Hydra's basic sweeper, every setting × seed) and
 ``STUDY_DIR`` the same grid at the same budget searched by ``hydra/sweeper=tpe``
-(:mod:`rmsprl.tuning`). Both are ranked by the sweep report's criterion
+(:mod:`rmsprl.tuning.tuner`). Both are ranked by the sweep report's criterion
 (:func:`rmsprl.analysis.sweep_report.rank_settings`). Writes to ``DIR``:
 
 - ``grid_ranking.csv`` (the grid's ranking, with each setting's seed spread of the area under
@@ -46,7 +46,7 @@ from rmsprl.analysis.sweep_report import (
     rank_settings,
     seed_mean_curve,
 )
-from rmsprl.run_files import ENV_STEPS, FINISHED, SAME_AS, TRIALS_FILE, TUNING_DIR
+from rmsprl.rundir.layout import ENV_STEPS, FINISHED, SAME_AS, TRIALS_FILE, TUNING_DIR
 
 log = logging.getLogger(__name__)
 

@@ -31,15 +31,15 @@ evaluation:
 
 hydra:
   # Hydra's per-run metadata (.hydra/) is written by the app once a start is accepted
-  # (rmsprl/hydra_run.py), so that a refused start leaves an existing run directory as it was.
+  # (rmsprl/rundir/hydra_run.py), so that a refused start leaves an existing run directory as it was.
   output_subdir: null
   callbacks:
     output_directory_check:
-      _target_: rmsprl.hydra_callbacks.OutputDirectoryCheck
+      _target_: rmsprl.app.hydra_callbacks.OutputDirectoryCheck
   run:
     # One directory per (case, teacher, budget, seed, other overrides): running the same
     # command again resumes the run there, or finds it finished.
-    # <case>/<teacher>/<budget>/seed<seed>[/<other overrides>] (rmsprl/run_files.py, run_path);
+    # <case>/<teacher>/<budget>/seed<seed>[/<other overrides>] (rmsprl/rundir/layout.py, run_path);
     # runner.iterations is not in it: a larger value continues the run there where it ended.
     dir: outputs/${rmsprl_run_path:${hydra:runtime.choices.case},${hydra:runtime.choices.teacher},${hydra:runtime.choices.budget},${seed},${hydra.job.override_dirname}}
   sweep:

@@ -1,11 +1,11 @@
 """A seed group's training envs, one per seed, stepped in lockstep with their episodes reset.
 
-Each seed's env is its :class:`~rmsprl.episodes.CurriculumWrapper` around the env chain
+Each seed's env is its :class:`~rmsprl.loop.episodes.CurriculumWrapper` around the env chain
 ``gymnasium.make`` built, with its own teacher. :class:`LockstepEnvs` steps them all: where
 the chains have a vectorised batch (:func:`rmsprl.envs.batch.vectorised_batch`, the two-door
 grid's) the batch takes the step and each wrapper accounts for it
-(:meth:`~rmsprl.episodes.CurriculumWrapper.record`, then
-:meth:`~rmsprl.episodes.CurriculumWrapper.next_context` for an episode that ended); otherwise
+(:meth:`~rmsprl.loop.episodes.CurriculumWrapper.record`, then
+:meth:`~rmsprl.loop.episodes.CurriculumWrapper.next_context` for an episode that ended); otherwise
 each wrapper steps its env. Either way a seed's transitions, episodes and teacher calls are
 those of its wrapper stepped alone (``tests/test_seed_group.py`` compares whole runs).
 
@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from rmsprl.envs.batch import env_chain, vectorised_batch
-from rmsprl.episodes import CurriculumWrapper
+from rmsprl.loop.episodes import CurriculumWrapper
 
 
 class LockstepEnvs:

@@ -4,7 +4,7 @@
 supplement's); ``mapping=derived`` (:func:`derived_mapping`) probes the env's labelling
 function (:mod:`rmsprl.reward_machines.probe`) on the probe set the env provides
 (``env.probe_set(settings)``) and takes the smallest sufficient F. ``python -m
-rmsprl.check_mapping`` prints both side by side.
+rmsprl.app.check_mapping`` prints both side by side.
 """
 
 from __future__ import annotations

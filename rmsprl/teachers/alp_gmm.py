@@ -25,8 +25,8 @@ from sklearn.mixture import GaussianMixture
 from threadpoolctl import threadpool_limits
 
 from rmsprl.distributions import GaussianContextDistribution
-from rmsprl.episodes import Episode
 from rmsprl.errors import require
+from rmsprl.loop.episodes import Episode
 from rmsprl.teachers.base import Teacher
 from rmsprl.teachers.goal_gan import recent_context_metrics
 

@@ -10,8 +10,8 @@ import gymnasium as gym
 import numpy as np
 
 from rmsprl.distributions import GaussianContextDistribution
-from rmsprl.episodes import Episode
 from rmsprl.errors import ConfigError
+from rmsprl.loop.episodes import Episode
 from rmsprl.reward_machines import ContextMapping
 
 

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from rmsprl.distributions import GaussianContextDistribution
-from rmsprl.episodes import Episode
+from rmsprl.loop.episodes import Episode
 from rmsprl.teachers.base import Teacher, distribution_metrics
 
 

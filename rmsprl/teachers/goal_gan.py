@@ -31,8 +31,8 @@ import torch
 from torch import nn
 
 from rmsprl.distributions import GaussianContextDistribution
-from rmsprl.episodes import Episode
 from rmsprl.errors import require
+from rmsprl.loop.episodes import Episode
 from rmsprl.teachers.base import Teacher
 
 log = logging.getLogger(__name__)

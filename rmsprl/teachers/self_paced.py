@@ -42,8 +42,8 @@ from rmsprl.distributions import (
     log_prob,
     marginal,
 )
-from rmsprl.episodes import Episode, EpisodeBatch, episode_from_state, episode_state
 from rmsprl.errors import ConfigError, require
+from rmsprl.loop.episodes import Episode, EpisodeBatch, episode_from_state, episode_state
 from rmsprl.reward_machines import ContextMapping
 from rmsprl.teachers.base import Teacher, distribution_metrics
 

@@ -11,7 +11,7 @@ target:
   covariance: [[1.0, 0.0], [0.0, 1.0]]
 # The reward-machine-context map F; null takes the env's, the supplement's (SPEC §3).
 # To try another: {"0,1": [0], "0,0": [], ...}, one entry per RM transition (on the command
-# line: case.mapping={0-1:[0],0-0:[],...}); `python -m rmsprl.check_mapping` checks a map.
+# line: case.mapping={0-1:[0],0-0:[],...}); `python -m rmsprl.app.check_mapping` checks a map.
 mapping: null
 self_paced:
   epsilon: 0.05

@@ -1,5 +1,5 @@
 # SAC from sbx-rl, SB3's JAX port, with the case's settings (the sbx extra: pip install 'rmsprl[sbx]', or make install EXTRAS=dev,sbx in a checkout).
-# As learner=sac (conf/learner_base/sac.yaml); rmsprl/sbx_sac.py says what it changes. Everything else is
+# As learner=sac (conf/learner_base/sac.yaml); rmsprl/learners/sbx_sac.py says what it changes. Everything else is
 # sbx's defaults, which follow SB3's (tau, target entropy, two critics, Adam, log-std clipping)
 # but for flax's initialisation.
 defaults:
@@ -12,5 +12,5 @@ defaults:
 updates_per_call: 8
 policy_kwargs:
   activation_fn:  # the flax function for the case's torch class (torch.nn.Tanh -> flax.linen.tanh)
-    _target_: rmsprl.sbx_sac.flax_activation
+    _target_: rmsprl.learners.sbx_sac.flax_activation
     name: ${case.sac.activation_fn}

@@ -1,5 +1,5 @@
 # The learner-equivalence study on Pendulum-v1 (python bench/learner_equivalence.py):
-# SB3's SAC and the seed-batched SAC (rmsprl/batched_sac/) with the same settings, the
+# SB3's SAC and the seed-batched SAC (rmsprl/learners/batched_sac/) with the same settings, the
 # MuJoCo cases' network shape (256 x 256 ReLU, supplement B.1), rl-baselines3-zoo's learning
 # rate for Pendulum (1e-3) and a smaller minibatch than its 256, so that both learners' 5 seeds
 # fit in about 20 CPU-minutes here. Not a group of the app's config.

@@ -1,5 +1,5 @@
 # F derived by probing the env's labelling function. Per RM transition, the context coordinates
-# found to decide it (`python -m rmsprl.check_mapping` prints it beside the expert's). Seeded
+# found to decide it (`python -m rmsprl.app.check_mapping` prints it beside the expert's). Seeded
 # on its own, so every run seed trains with the same F; case.mapping is ignored.
 _target_: rmsprl.reward_machines.derive.derived_mapping
 _partial_: true

@@ -1,5 +1,5 @@
 # `rmsprl --help` (and `python -m rmsprl --help`): the groups, their options and the stable
-# override names, written by rmsprl/cli_help.py from the configs and the schemas.
+# override names, written by rmsprl/app/cli_help.py from the configs and the schemas.
 app_name: rmsprl
 header: |-
   rmsprl: reward-machine-guided, self-paced reinforcement learning (Koprulu & Topcu, UAI 2023).

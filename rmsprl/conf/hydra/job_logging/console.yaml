@@ -1,5 +1,5 @@
 # Hydra's default job logging without its file handler: the app opens the run's log file
-# (rmsprl.log) itself once a start is accepted (rmsprl/hydra_run.py), so that a refused start
+# (rmsprl.log) itself once a start is accepted (rmsprl/rundir/hydra_run.py), so that a refused start
 # leaves an existing run directory as it was.
 version: 1
 formatters:

@@ -1,4 +1,4 @@
-# An Optuna study over a sweep file's grid, with pruning (rmsprl.tuning, hydra_plugins/rmsprl_tuner):
+# An Optuna study over a sweep file's grid, with pruning (rmsprl.tuning.tuner, hydra_plugins/rmsprl_tuner):
 # each trial is one setting drawn by TPE, run for every seed and measured in rungs where the
 # pruner may stop it; the study is kept in SQLite and running the command again continues it.
 #   python -m rmsprl -m -cn two_door_rm_sprl hydra/sweeper=tpe budget=paper

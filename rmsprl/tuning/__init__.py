@@ -1,0 +1,1 @@
+"""Tuning cheaper than the grid (``hydra/sweeper=tpe``): the study's loop (``tuner``)."""
