@@ -52,7 +52,7 @@ def group_steps_per_second(args: argparse.Namespace, case: str, n_step: int) -> 
     seeds = range(1, args.n_seeds + 1)
     with tempfile.TemporaryDirectory() as tmp:
         dirs = [Path(tmp) / f"seed{s}" for s in seeds]
-        build_group([load_config(*overrides, f"seed={s}") for s in seeds], dirs).run()
+        build_group([load_config(*overrides, f"seed={s}") for s in seeds], dirs).run_all()
         rows = layout.read_rows(dirs[0] / layout.METRICS_FILE)
     timed = rows[1:]  # the first iteration compiles
     seconds = float(timed[-1]["wall_s"]) - float(rows[0]["wall_s"]) - float(timed[-1]["eval_s"])

@@ -471,7 +471,7 @@ def run_sb3_on_the_groups_random_numbers(tmp_path, monkeypatch, overrides):
     monkeypatch.setattr(evaluation, "evaluate_together", evaluating(evaluation.evaluate_together))
     runner.run()
     monkeypatch.undo()
-    group.run()
+    group.run_all()
     return model, learner, drawn["steps"]
 
 

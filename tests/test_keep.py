@@ -86,7 +86,7 @@ def test_a_kept_seed_group_grows_exactly(compose_config, tmp_path, caplog):
     def group(iterations, dirs):
         cfgs = [compose_config(*resumable(iterations), "learner=batched_sac", f"seed={s}")
                 for s in (1, 2)]  # fmt: skip
-        build_group(cfgs, dirs).run()
+        build_group(cfgs, dirs).run_all()
 
     root = tmp_path / "outputs"
     dirs = [run_directory(root, "two_door", "rm_sprl", "quick", s) for s in (1, 2)]

@@ -34,7 +34,7 @@ def run_group(seeds, root: Path, *extra, writers=None, iterations=4):
     group = build_group(configs(seeds, *extra, iterations=iterations), dirs)
     if writers is not None:
         group.runs[0].writers.extend(writers)
-    group.run()
+    group.run_all()
     return dirs
 
 
@@ -163,11 +163,11 @@ def test_a_group_resumes_exactly_from_an_iteration_that_ends_on_a_gradient_step(
 def test_a_finished_group_grows_to_the_rows_of_a_longer_group(tmp_path):
     longer = [*resumable(6), "learner=batched_sac"]
     dirs = [tmp_path / "grown" / f"seed{s}" for s in (1, 2)]
-    build_group(configs([1, 2]), dirs).run()
+    build_group(configs([1, 2]), dirs).run_all()
     grown = build_group([compose_overrides(*longer, f"seed={s}") for s in (1, 2)], dirs)
-    grown.run()
+    grown.run_all()
     straight = [tmp_path / "straight" / f"seed{s}" for s in (1, 2)]
-    build_group([compose_overrides(*longer, f"seed={s}") for s in (1, 2)], straight).run()
+    build_group([compose_overrides(*longer, f"seed={s}") for s in (1, 2)], straight).run_all()
     for a, b in zip(dirs, straight, strict=True):
         assert len(metrics_rows(a)) == 6 and metrics_rows(a) == metrics_rows(b)
 
@@ -199,6 +199,32 @@ def test_a_group_refuses_bad_input_before_writing(tmp_path):
     cfgs = [*configs([1]), *configs([2], "teacher.epsilon=0.1")]
     with pytest.raises(ConfigError, match="seed 2's config differs"):
         build_group(cfgs, [tmp_path / "a", tmp_path / "b"])
+
+
+def test_the_driver_is_the_runner_class_the_config_names(tmp_path):
+    """One place chooses the driver (``runner._target_``, set by learner=batched_sac): both
+    drivers are Runners of one run directory, the class says whether seeds are grouped, and
+    nothing else asks which it is."""
+    from rmsprl.app.build import groups_seeds
+    from rmsprl.errors import ConfigError
+    from rmsprl.loop.driver import Runner
+    from rmsprl.loop.runner import CurriculumRunner
+    from rmsprl.loop.seed_group import SeedGroupRunner
+
+    single_cfg, grouped_cfg = compose_overrides(*resumable(2)), compose_overrides(*GROUP)
+    single = build_runner(single_cfg, tmp_path / "single")
+    grouped = build_runner(grouped_cfg, tmp_path / "grouped")
+    assert type(single) is CurriculumRunner and type(grouped) is SeedGroupRunner
+    assert isinstance(single, Runner) and isinstance(grouped, Runner)
+    assert (groups_seeds(single_cfg), groups_seeds(grouped_cfg)) == (False, True)
+    assert single.plan().kind == grouped.plan().kind == "fresh"
+    with pytest.raises(ConfigError, match=r"runner._target_.*CurriculumRunner runs one seed"):
+        build_group([single_cfg], [tmp_path / "refused"])
+    two = build_group(configs([1, 2]), [tmp_path / "s1", tmp_path / "s2"])
+    with pytest.raises(ConfigError, match="holds 2 seeds; plan_all and run_all"):
+        two.plan()
+    assert [p.kind for p in two.plan_all()] == ["fresh", "fresh"]
+    assert not any((tmp_path / d).exists() for d in ("single", "grouped", "refused", "s1", "s2"))
 
 
 # ------------------------------------------------------------------ hydra/launcher=seed_groups

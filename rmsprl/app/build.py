@@ -20,10 +20,11 @@ from omegaconf import DictConfig, OmegaConf
 from rmsprl import schema
 from rmsprl.app.config_errors import config_section
 from rmsprl.app.tracking import RunLabels, Tracker
+from rmsprl.errors import ConfigError
 from rmsprl.learners import devices
+from rmsprl.loop.driver import Driver, Runner, SeedRun
 from rmsprl.loop.episodes import CurriculumWrapper
-from rmsprl.loop.runner import CurriculumRunner
-from rmsprl.loop.seed_group import OneSeedGroup, SeedGroupRunner, SeedRun
+from rmsprl.loop.seed_group import SeedGroupRunner
 from rmsprl.rundir import layout
 from rmsprl.rundir.hydra_run import run_labels
 
@@ -132,8 +133,10 @@ def tracking_labels(cfg: DictConfig, output_dir: Path) -> RunLabels:
 
 
 def groups_seeds(cfg: DictConfig) -> bool:
-    """Whether the config's runner runs seeds in lockstep groups (``learner=batched_sac``)."""
-    return issubclass(get_class(cfg.runner._target_), SeedGroupRunner)
+    """Whether the config's driver runs a multirun's seeds in lockstep groups
+    (``learner=batched_sac``), as its runner class declares (:class:`rmsprl.loop.driver.Driver`)."""
+    driver: Driver = get_class(cfg.runner._target_)
+    return driver.groups_seeds
 
 
 def build_group(cfgs: Sequence[DictConfig], output_dirs: Sequence[Path]) -> SeedGroupRunner:
@@ -146,40 +149,35 @@ def build_group(cfgs: Sequence[DictConfig], output_dirs: Sequence[Path]) -> Seed
 def group_runner(
     parts: Sequence[tuple[SeedRun, Callable[..., Any], Callable[..., Any]]],
 ) -> SeedGroupRunner:
-    """The seed group of :func:`build_seed_run`'s answers for its seeds; raises
-    :class:`ConfigError` on a bad learner or runner setting."""
+    """:func:`runner_of` where the config's driver groups seeds; raises :class:`ConfigError`
+    naming ``runner._target_`` where it does not."""
+    runner = runner_of(parts)
+    if not isinstance(runner, SeedGroupRunner):
+        raise ConfigError(
+            "runner._target_",
+            f"{type(runner).__name__} runs one seed; allowed: a driver that groups seeds "
+            "(learner=batched_sac)",
+        )
+    return runner
+
+
+def runner_of(parts: Sequence[tuple[SeedRun, Callable[..., Any], Callable[..., Any]]]) -> Runner:
+    """The runner of :func:`build_seed_run`'s answers for its seeds, by the driver the config
+    names (``runner._target_``); raises :class:`ConfigError` on a bad learner or runner
+    setting."""
     runs = [run for run, _, _ in parts]
     _, make_learner, make_runner = parts[0]
-    env = runs[0].train_env
+    driver: Driver = make_runner.func  # the class of the partial the config instantiates
     with config_section("learner"):
-        learner = make_learner(
-            observation_space=env.observation_space,
-            action_space=env.action_space,
-            n_seeds=len(runs),
-            seeds=[r.seed for r in runs],
-        )
+        learner = driver.learner_for(runs, make_learner)
     with config_section("runner"):
         return make_runner(runs, make_learner, learner=learner)
 
 
-def build_runner(cfg: DictConfig, output_dir: str | Path) -> CurriculumRunner | OneSeedGroup:
+def build_runner(cfg: DictConfig, output_dir: str | Path) -> Runner:
     """Every object of a run, built from its config; raises :class:`ConfigError` on bad input.
 
-    Nothing is written to ``output_dir``. A seed-group runner (``learner=batched_sac``) runs
-    the one seed as a group of one.
+    Nothing is written to ``output_dir``. With the lockstep driver (``learner=batched_sac``)
+    the one seed is a group of one.
     """
-    if groups_seeds(cfg):
-        return OneSeedGroup(build_group([cfg], [Path(output_dir)]))
-    run, make_learner, make_runner = build_seed_run(cfg, output_dir)
-    with config_section("learner"):
-        learner = make_learner(env=run.train_env, seed=run.seed)
-    with config_section("runner"):
-        return make_runner(
-            learner=learner,
-            teacher=run.teacher,
-            train_env=run.train_env,
-            evaluator=run.evaluator,
-            output_dir=output_dir,
-            run_config=run.run_config,
-            labels=run.labels,
-        )
+    return runner_of([build_seed_run(cfg, output_dir)])

@@ -56,8 +56,7 @@ from rmsprl.rundir.provenance import git_commit
 
 if TYPE_CHECKING:
     from rmsprl.app.tracking import TrackedRun
-    from rmsprl.loop.runner import CurriculumRunner
-    from rmsprl.loop.seed_group import OneSeedGroup
+    from rmsprl.loop.driver import Runner
 
 log = logging.getLogger("rmsprl")
 
@@ -99,7 +98,7 @@ def refusals(cfg: DictConfig) -> Iterator[None]:
         ) from None
 
 
-def check(cfg: DictConfig, output_dir: Path) -> tuple[CurriculumRunner | OneSeedGroup, StartPlan]:
+def check(cfg: DictConfig, output_dir: Path) -> tuple[Runner, StartPlan]:
     """Every check of a start, the config's and the run directory's; nothing is written.
 
     Raises :class:`RunFailed` (exit code 2), see :func:`refusals`.
@@ -138,9 +137,7 @@ def record_start(cfg: DictConfig, output_dir: Path, plan: StartPlan) -> None:
             atomic.write_text(output_dir / PROVENANCE_FILE, provenance)
 
 
-def run(
-    cfg: DictConfig, output_dir: Path, runner: CurriculumRunner | OneSeedGroup, plan: StartPlan
-) -> float:
+def run(cfg: DictConfig, output_dir: Path, runner: Runner, plan: StartPlan) -> float:
     """Run (or resume, or find finished) one accepted run; return its final evaluation return.
 
     The return value is what a sweeper that optimises (Optuna) records for the job.

@@ -32,7 +32,7 @@ from rmsprl.app import build
 from rmsprl.app import jobs as lifecycle
 from rmsprl.app.tracking import TrackedRun
 from rmsprl.errors import RunError
-from rmsprl.loop.seed_group import SeedRun
+from rmsprl.loop.driver import SeedRun
 from rmsprl.rundir import hydra_run, layout
 from rmsprl.rundir.planning import plan_start
 
@@ -115,7 +115,7 @@ def _run_accepted(jobs: list[_Job], stack: contextlib.ExitStack) -> None:
             job.run.writers.append(job.tracked.write)
         with lifecycle.refusals(jobs[0].task):
             group = build.group_runner([job.parts for job in jobs])
-        results = group.run([job.plan for job in jobs])
+        results = group.run_all([job.plan for job in jobs])
     except lifecycle.RunFailed as err:  # cannot happen to configs checked one by one, but for a bug
         _fail_unfinished(jobs, err)
         return

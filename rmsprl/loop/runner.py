@@ -16,7 +16,7 @@ import json
 import logging
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -27,7 +27,7 @@ from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
 from rmsprl import limits
-from rmsprl.errors import ConfigError, RunError
+from rmsprl.errors import ConfigError, RunError, require
 from rmsprl.loop.callbacks import (
     CheckpointAtRolloutStart,
     IterationCallback,
@@ -39,13 +39,12 @@ from rmsprl.loop.callbacks import (
     write_hparams,
 )
 from rmsprl.loop.curriculum import CurriculumIteration, resumed_progress
+from rmsprl.loop.driver import SeedRun
 from rmsprl.loop.episodes import CurriculumWrapper
-from rmsprl.loop.evaluation import Evaluator
 from rmsprl.rundir import atomic, layout
 from rmsprl.rundir.checkpoint import Checkpoint, latest_checkpoint, write_checkpoint
 from rmsprl.rundir.layout import MetricsWriter, metric_columns
 from rmsprl.rundir.planning import FINISHED, StartPlan, plan_start, prepare
-from rmsprl.teachers import Teacher
 
 log = logging.getLogger(__name__)
 
@@ -99,39 +98,47 @@ def write_errors(
 
 
 class CurriculumRunner:
-    """Trains ``learner`` on the contexts ``teacher`` picks: ``iterations`` × ``n_step`` steps."""
+    """Trains ``learner`` (SB3's ``learn``) on the contexts the run's teacher picks:
+    ``iterations`` × ``n_step`` steps. A :class:`~rmsprl.loop.driver.Runner` of one seed."""
+
+    groups_seeds: ClassVar[bool] = False
+
+    @staticmethod
+    def learner_for(runs: Sequence[SeedRun], make_learner: Callable[..., Any]) -> BaseAlgorithm:
+        """The seed's SB3 learner: ``make_learner(env=, seed=)``."""
+        (run,) = runs
+        return make_learner(env=run.train_env, seed=run.seed)
 
     def __init__(
         self,
-        learner: BaseAlgorithm,
-        teacher: Teacher,
-        train_env: CurriculumWrapper,
-        evaluator: Evaluator,
-        output_dir: str | Path,
+        runs: Sequence[SeedRun],
+        make_learner: Callable[..., Any],
         *,
-        run_config: dict[str, Any],
+        learner: BaseAlgorithm,
         n_step: int,
         iterations: int,
         eval_every: int,
         keep_checkpoints: int = 2,
         progress_bar: bool = True,
-        labels: dict[str, str] | None = None,
     ) -> None:
         check_schedule(n_step, iterations, eval_every, keep_checkpoints)
+        require(len(runs) == 1, "runs", f"holds {len(runs)} seeds; this runner trains one")
+        (run,) = runs
         self.learner = learner
-        self.teacher = teacher
-        self.train_env = train_env
-        self.evaluator = evaluator
-        self.output_dir = Path(output_dir)
-        self.run_config = run_config
-        self.labels = dict(labels or {})  # method, case, budget, protocol: the run's choices
+        self.teacher = run.teacher
+        self.train_env = run.train_env
+        self.evaluator = run.evaluator
+        self.output_dir = run.output_dir
+        self.run_config = run.run_config
+        self.labels = dict(run.labels)  # method, case, budget, protocol: the run's choices
+        self.writers = run.writers  # the run's own row writers, before those run() is given
         self.n_step = n_step
         self.iterations = iterations
         self.eval_every = eval_every
         self.keep_checkpoints = keep_checkpoints
         self.progress_bar = progress_bar
-        self.columns = [*metric_columns(teacher.context_dim), *teacher.extra_metric_names()]
-        self.curriculum = self._curriculum(train_env)
+        self.columns = [*metric_columns(run.teacher.context_dim), *run.teacher.extra_metric_names()]
+        self.curriculum = self._curriculum(run.train_env)
 
     @property
     def metrics_path(self) -> Path:
@@ -197,6 +204,7 @@ class CurriculumRunner:
                 LoggerScalars(logger).write,
                 IterationLog(self.teacher.context_dim, self.iterations).write,
                 checkpoints.write,
+                *self.writers,
                 *writers,
             ]
             callback = CallbackList(

@@ -35,9 +35,9 @@ import json
 import logging
 import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from stable_baselines3.common.logger import Logger, configure
@@ -48,8 +48,9 @@ from rmsprl.envs.lockstep import LockstepEnvs
 from rmsprl.errors import ConfigError, require
 from rmsprl.loop.callbacks import IterationLog, LoggerScalars, RowWriter, run_summary, write_hparams
 from rmsprl.loop.curriculum import CurriculumIteration, resumed_progress
+from rmsprl.loop.driver import SeedRun
 from rmsprl.loop.episodes import CurriculumWrapper
-from rmsprl.loop.evaluation import Evaluator, evaluate_together
+from rmsprl.loop.evaluation import evaluate_together
 from rmsprl.loop.runner import check_schedule, write_errors
 from rmsprl.rundir import atomic, layout
 from rmsprl.rundir.checkpoint import (
@@ -66,25 +67,6 @@ log = logging.getLogger(__name__)
 
 # How often the progress bar moves, in lockstep steps.
 _BAR_EVERY = 256
-
-
-@dataclass
-class SeedRun:
-    """One seed of a group: what a single run has, but the learner, which the group shares."""
-
-    seed: int
-    teacher: Teacher
-    train_env: CurriculumWrapper
-    evaluator: Evaluator
-    output_dir: Path
-    run_config: dict[str, Any]
-    writers: list[RowWriter] = field(default_factory=list)
-    labels: dict[str, str] = field(default_factory=dict)
-    """method, case, budget, protocol: the run's choices
-    (:func:`rmsprl.rundir.hydra_run.run_labels`)"""
-
-    def __post_init__(self) -> None:
-        self.output_dir = Path(self.output_dir)
 
 
 class _SeedFiles:
@@ -142,6 +124,20 @@ class SeedGroupRunner:
     (a partial :class:`rmsprl.learners.batched_sac.SeedBatchedSAC` with the case's settings).
     """
 
+    groups_seeds: ClassVar[bool] = True
+
+    @staticmethod
+    def learner_for(runs: Sequence[SeedRun], make_learner: Callable[..., Any]) -> Any:
+        """The group's learner: ``make_learner(observation_space=, action_space=, n_seeds=,
+        seeds=)``, one set of networks per seed of ``runs``."""
+        env = runs[0].train_env
+        return make_learner(
+            observation_space=env.observation_space,
+            action_space=env.action_space,
+            n_seeds=len(runs),
+            seeds=[r.seed for r in runs],
+        )
+
     def __init__(
         self,
         runs: Sequence[SeedRun],
@@ -180,16 +176,16 @@ class SeedGroupRunner:
         # The whole group's learner, when the caller built it (to check its settings early).
         self.learner = learner
 
-    def plan(self) -> list[StartPlan]:
+    def plan_all(self) -> list[StartPlan]:
         """Each seed's start (fresh, resume, finished), deciding by reading only; raises the
         first seed's one-line ConfigError (CheckpointError) when a start must be refused."""
         return [plan_start(r.output_dir, r.run_config, self.iterations) for r in self.runs]
 
-    def run(self, plans: Sequence[StartPlan] | None = None) -> list[list[dict[str, Any]]]:
+    def run_all(self, plans: Sequence[StartPlan] | None = None) -> list[list[dict[str, Any]]]:
         """Run (or resume, or find finished) every seed; return each seed's metrics rows."""
         for r in self.runs:
             r.output_dir.mkdir(parents=True, exist_ok=True)
-        plans = self.plan() if plans is None else list(plans)
+        plans = self.plan_all() if plans is None else list(plans)
         for r, plan in zip(self.runs, plans, strict=True):
             with self._write_errors(r, r.output_dir):
                 prepare(r.output_dir, plan, r.run_config, self.iterations)
@@ -204,6 +200,30 @@ class SeedGroupRunner:
         for members in _resume_groups(self.runs, pending):
             results.update(self._run_lockstep(members))
         return [results[i] for i in range(len(self.runs))]
+
+    # ---------------------------------------- a group of one seed is a Runner (one run dir)
+
+    def plan(self) -> StartPlan:
+        """As :meth:`rmsprl.loop.runner.CurriculumRunner.plan`, for a group of one seed
+        (``python -m rmsprl learner=batched_sac``)."""
+        self._require_one_seed()
+        return self.plan_all()[0]
+
+    def run(
+        self, plan: StartPlan | None = None, writers: Sequence[RowWriter] = ()
+    ) -> list[dict[str, Any]]:
+        """As :meth:`rmsprl.loop.runner.CurriculumRunner.run`, for a group of one seed:
+        ``writers`` get each row after the run's own, before the iteration's checkpoint."""
+        self._require_one_seed()
+        self.runs[0].writers.extend(writers)
+        return self.run_all(None if plan is None else [plan])[0]
+
+    def _require_one_seed(self) -> None:
+        require(
+            len(self.runs) == 1,
+            "runs",
+            f"holds {len(self.runs)} seeds; plan_all and run_all run a group of several",
+        )
 
     # ------------------------------------------------------------------ the lockstep loop
 
@@ -450,25 +470,3 @@ def check_runs(runs: Sequence[SeedRun]) -> None:
         other = {k: v for k, v in r.run_config.items() if k != "seed"}
         if other != first:
             raise ConfigError("seed", f"seed {r.seed}'s config differs from seed {runs[0].seed}'s")
-
-
-class OneSeedGroup:
-    """A seed-group runner of one seed with the single runner's interface (``plan`` and
-    ``run`` of one :class:`StartPlan`): ``python -m rmsprl learner=batched_sac``."""
-
-    def __init__(self, group: SeedGroupRunner) -> None:
-        require(len(group.runs) == 1, "runs", f"holds {len(group.runs)} seeds, not one")
-        self.group = group
-        self.iterations = group.iterations
-        self.n_step = group.n_step
-
-    def plan(self) -> StartPlan:
-        return self.group.plan()[0]
-
-    def run(
-        self, plan: StartPlan | None = None, writers: Sequence[RowWriter] = ()
-    ) -> list[dict[str, Any]]:
-        """As :meth:`rmsprl.loop.runner.CurriculumRunner.run`: ``writers`` get each row after the
-        run's own, before the iteration's checkpoint."""
-        self.group.runs[0].writers.extend(writers)
-        return self.group.run(None if plan is None else [plan])[0]
