@@ -26,6 +26,8 @@ from omegaconf import OmegaConf
 from rmsprl import CONF_DIR
 from rmsprl.analysis import learner_equivalence
 from rmsprl.analysis.learner_equivalence import CURVES_FILE
+from rmsprl.envs.lockstep import LockstepEnvs
+from rmsprl.loop.collect import collect_step
 
 log = logging.getLogger(__name__)
 
@@ -99,17 +101,10 @@ def run_group(study: Any, seeds: list[int]) -> list[dict[str, Any]]:
         seed_axis="map",
     )
     obs = np.stack([env.reset(seed=s)[0] for env, s in zip(envs, seeds, strict=True)])
+    lockstep = LockstepEnvs(envs, obs)
     rows: list[dict[str, Any]] = []
     for step in range(1, study.steps + 1):
-        actions = learner.act(obs)
-        next_obs = np.empty_like(obs)
-        rewards, terminated, truncated = (np.zeros(len(seeds)) for _ in range(3))
-        for i, env in enumerate(envs):
-            next_obs[i], rewards[i], terminated[i], truncated[i], _ = env.step(actions[i])
-        learner.store(obs, actions, rewards, next_obs, terminated, truncated)
-        obs = next_obs.copy()
-        for i in np.flatnonzero(np.logical_or(terminated, truncated)):
-            obs[i] = envs[i].reset()[0]
+        collect_step(learner, lockstep)
         if learner.train_due():
             learner.train()
         if step % study.eval_every == 0:

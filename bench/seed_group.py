@@ -48,6 +48,7 @@ from omegaconf import DictConfig
 
 import rmsprl  # noqa: F401  (registers the env ids)
 from rmsprl.envs.lockstep import LockstepEnvs
+from rmsprl.loop.collect import collect_step
 from rmsprl.loop.episodes import CurriculumWrapper
 from rmsprl.reward_machines import RewardMachineWrapper
 
@@ -105,24 +106,22 @@ def make_group(args: argparse.Namespace, case: str, seed: int):
 
 
 def run_group(group, envs: LockstepEnvs, steps: int, times: dict[str, float]) -> None:
-    """``steps`` lockstep steps as the app's group takes them, training when it is due."""
+    """``steps`` lockstep steps as the app's group takes them (its :func:`collect_step`),
+    training when it is due; each part's seconds added to ``times``."""
     clock = time.perf_counter
-    obs = envs.obs.copy()
+    last = clock()
+
+    def lap(part: str) -> None:
+        nonlocal last
+        now = clock()
+        times[part] += now - last
+        last = now
+
     for _ in range(steps):
-        t0 = clock()
-        actions = group.act(obs)
-        t1 = clock()
-        next_obs, rewards, terminated, truncated = envs.step(actions)
-        t2 = clock()
-        group.store(obs, actions, rewards, next_obs, terminated, truncated)
-        t3 = clock()
-        obs = envs.obs.copy()
+        collect_step(group, envs, lap)
         if group.train_due():
             group.train()
-        t4 = clock()
-        parts = (t1 - t0, t2 - t1, t3 - t2, t4 - t3)
-        for part, seconds in zip(PARTS[:4], parts, strict=True):
-            times[part] += seconds
+        lap("train")
 
 
 def group_steps_per_second(args: argparse.Namespace, case: str, seed: int, times: dict[str, float]):

@@ -12,7 +12,9 @@ batched_sac = pytest.importorskip("rmsprl.learners.batched_sac", exc_type=Import
 gym = pytest.importorskip("gymnasium")
 from gymnasium import spaces  # noqa: E402
 
+from rmsprl.envs.lockstep import LockstepEnvs  # noqa: E402
 from rmsprl.errors import ConfigError  # noqa: E402
+from rmsprl.loop.collect import collect_step  # noqa: E402
 
 SeedBatchedSAC = batched_sac.SeedBatchedSAC
 OBS = spaces.Box(-5.0, 5.0, shape=(3,), dtype=np.float32)
@@ -53,16 +55,13 @@ class SyntheticEnvs:
         n = len(self.rngs)
         terminated = np.full(n, self.t % 23 == 0)
         truncated = np.full(n, self.t % 31 == 0)
+        self.obs = next_obs  # an ended episode goes on from its final observation
         return next_obs, rewards, terminated, truncated
 
 
 def drive(learner, envs, steps):
     for _ in range(steps):
-        obs = envs.obs
-        actions = learner.act(obs)
-        next_obs, rewards, terminated, truncated = envs.step(actions)
-        learner.store(obs, actions, rewards, next_obs, terminated, truncated)
-        envs.obs = next_obs
+        collect_step(learner, envs)
         if learner.train_due():
             learner.train()
 
@@ -256,22 +255,14 @@ def run_pendulum(seeds, steps, **settings):
     env = envs[0]
     learner = SeedBatchedSAC(env.observation_space, env.action_space, len(seeds), seeds, **settings)
     obs = np.stack([e.reset(seed=s)[0] for e, s in zip(envs, seeds, strict=True)])
+    lockstep = LockstepEnvs(envs, obs)
     returns, episode = [[] for _ in seeds], np.zeros(len(seeds))
     for _ in range(steps):
-        actions = learner.act(obs)
-        results = [e.step(a) for e, a in zip(envs, actions, strict=True)]
-        next_obs = np.stack([r[0] for r in results])
-        rewards = np.array([r[1] for r in results])
-        terminated = np.array([r[2] for r in results])
-        truncated = np.array([r[3] for r in results])
-        learner.store(obs, actions, rewards, next_obs, terminated, truncated)
-        episode += rewards
-        obs = next_obs
-        for i, (e, done) in enumerate(zip(envs, terminated | truncated, strict=True)):
-            if done:
-                returns[i].append(episode[i])
-                episode[i] = 0.0
-                obs[i] = e.reset()[0]
+        step = collect_step(learner, lockstep)
+        episode += step.rewards
+        for i in np.flatnonzero(step.terminated | step.truncated):
+            returns[i].append(episode[i])
+            episode[i] = 0.0
         if learner.train_due():
             learner.train()
     return np.array([np.mean(r[-5:]) for r in returns]), np.array([np.mean(r[:5]) for r in returns])

@@ -47,6 +47,7 @@ from tqdm.contrib.logging import logging_redirect_tqdm
 from rmsprl.envs.lockstep import LockstepEnvs
 from rmsprl.errors import ConfigError, require
 from rmsprl.loop.callbacks import IterationLog, LoggerScalars, RowWriter, run_summary, write_hparams
+from rmsprl.loop.collect import collect_step
 from rmsprl.loop.curriculum import CurriculumIteration, resumed_progress
 from rmsprl.loop.driver import SeedRun
 from rmsprl.loop.episodes import CurriculumWrapper
@@ -285,15 +286,9 @@ class SeedGroupRunner:
                 )
             )
             envs = LockstepEnvs([m.env for m in members], np.stack([m.obs for m in members]))
-            obs = envs.obs.copy()
             losses: dict[str, np.ndarray] = {}
             while step < total:
-                # ALGO LOGIC: one SAC step per seed (SB3's collect_rollouts), all in one call;
-                # an episode that ends is reset at once, its final observation stored
-                actions = learner.act(obs)
-                next_obs, rewards, terminated, truncated = envs.step(actions)
-                learner.store(obs, actions, rewards, next_obs, terminated, truncated)
-                obs = envs.obs.copy()
+                collect_step(learner, envs)
                 step += 1
                 iteration_ends = step % self.n_step == 0
                 # ALGO LOGIC: SB3 ends an iteration in its callback's on_step, before the
