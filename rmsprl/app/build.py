@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import torch
 from hydra.core.hydra_config import HydraConfig
@@ -139,6 +139,11 @@ def groups_seeds(cfg: DictConfig) -> bool:
     return driver.groups_seeds
 
 
+def _driver(make_runner: Callable[..., Any]) -> Driver:
+    """The runner class of the partial the config's ``runner`` instantiates."""
+    return make_runner.func
+
+
 def build_group(cfgs: Sequence[DictConfig], output_dirs: Sequence[Path]) -> SeedGroupRunner:
     """The seed group of ``cfgs`` (one per seed, equal but for ``seed``), each seed's run in
     its directory of ``output_dirs``; raises :class:`ConfigError` on bad input (the field
@@ -150,15 +155,15 @@ def group_runner(
     parts: Sequence[tuple[SeedRun, Callable[..., Any], Callable[..., Any]]],
 ) -> SeedGroupRunner:
     """:func:`runner_of` where the config's driver groups seeds; raises :class:`ConfigError`
-    naming ``runner._target_`` where it does not."""
-    runner = runner_of(parts)
-    if not isinstance(runner, SeedGroupRunner):
+    naming ``runner._target_`` where it does not, before any learner is built."""
+    driver = _driver(parts[0][2])
+    if not driver.groups_seeds:
         raise ConfigError(
             "runner._target_",
-            f"{type(runner).__name__} runs one seed; allowed: a driver that groups seeds "
+            f"{driver.__name__} runs one seed; allowed: a driver that groups seeds "
             "(learner=batched_sac)",
         )
-    return runner
+    return cast(SeedGroupRunner, runner_of(parts))
 
 
 def runner_of(parts: Sequence[tuple[SeedRun, Callable[..., Any], Callable[..., Any]]]) -> Runner:
@@ -167,9 +172,8 @@ def runner_of(parts: Sequence[tuple[SeedRun, Callable[..., Any], Callable[..., A
     setting."""
     runs = [run for run, _, _ in parts]
     _, make_learner, make_runner = parts[0]
-    driver: Driver = make_runner.func  # the class of the partial the config instantiates
     with config_section("learner"):
-        learner = driver.learner_for(runs, make_learner)
+        learner = _driver(make_runner).learner_for(runs, make_learner)
     with config_section("runner"):
         return make_runner(runs, make_learner, learner=learner)
 

@@ -232,19 +232,13 @@ class SeedGroupRunner:
         self, starts: list[tuple[int, Checkpoint | None]]
     ) -> dict[int, list[dict[str, Any]]]:
         runs = [self.runs[i] for i, _ in starts]
-        space = runs[0].train_env
         seeds = tuple(r.seed for r in runs)
         if (
             self.learner is None
             or tuple(self.learner.seeds) != seeds
             or self.learner.num_timesteps.any()
         ):
-            self.learner = self.make_learner(
-                observation_space=space.observation_space,
-                action_space=space.action_space,
-                n_seeds=len(runs),
-                seeds=list(seeds),
-            )
+            self.learner = self.learner_for(runs, self.make_learner)
         learner = self.learner
         members = [
             self._member(k, r, c) for k, (r, (_, c)) in enumerate(zip(runs, starts, strict=True))

@@ -60,10 +60,10 @@ def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
 
 def comparable(config: dict[str, Any]) -> dict[str, Any]:
     """The flattened config, without the :data:`VOLATILE_KEYS`, callables by their names today
-    (:func:`rmsprl.rundir.layout.current_target`)."""
+    (:func:`rmsprl.rundir.layout.with_current_targets`)."""
     return {
-        k: layout.current_target(v) if k.endswith("._target_") and isinstance(v, str) else v
-        for k, v in _flat(config).items()
+        k: v
+        for k, v in _flat(layout.with_current_targets(config)).items()
         if k not in VOLATILE_KEYS and k != ITERATIONS_KEY
     }
 
