@@ -39,6 +39,12 @@ SHORT = [*SETTING, "runner.iterations=2", "runner.eval_every=1"]
 # many iterations follow, tests/test_resume.py). LONG iterations take about 150 s here (0.35 s
 # each), more than one 2-minute allocation can hold.
 LONG, MEDIUM = 400, 30
+# The cancelled run. scancel's SIGTERM is logged and ignored by submitit's handler, and Slurm
+# kills the job KillWait (10 s, cluster/slurm.conf.in) later: a run with less than that left
+# can finish in the meantime, and the sweep succeeds (a run of MEDIUM did once, in CI: here a run
+# cancelled at iteration 3 went on to iteration 25 before it was killed). CANCELLED iterations
+# take about 50 s here, several times KillWait.
+CANCELLED = 150
 EVERY = ["runner.eval_every=10"]
 SLURM = ["hydra/launcher=slurm", "hydra.launcher.timeout_min=10", "hydra.launcher.mem_gb=1"]
 
@@ -223,7 +229,7 @@ def test_a_cancelled_job_is_reported_incomplete_and_a_rerun_finishes_it(
     tmp_path, reference, capsys
 ):
     sweep_dir = tmp_path / "sweep"
-    overrides = [*SETTING, *EVERY, "seed=1", f"runner.iterations={MEDIUM}", *SLURM]
+    overrides = [*SETTING, *EVERY, "seed=1", f"runner.iterations={CANCELLED}", *SLURM]
     proc = start_sweep(sweep_dir, *overrides)
     wait_for("a checkpoint", checkpointed(sweep_dir, 3))
     [job] = slurm_jobs(sweep_dir)
@@ -239,7 +245,7 @@ def test_a_cancelled_job_is_reported_incomplete_and_a_rerun_finishes_it(
     assert again.returncode == 0, again.stderr[-3000:]
     [run] = job_dirs(sweep_dir).values()
     assert "resuming from" in (run / "rmsprl.log").read_text()
-    assert metrics_rows(run) == reference[:MEDIUM]
+    assert metrics_rows(run) == reference[:CANCELLED]
     assert report([str(sweep_dir)]) == 0
     assert "1 jobs, 1 finished, 0 failed, 0 incomplete" in capsys.readouterr().out
 
