@@ -12,9 +12,8 @@ says what survives.
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -26,8 +25,7 @@ from stable_baselines3.common.logger import configure
 from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
-from rmsprl import limits
-from rmsprl.errors import ConfigError, RunError, require
+from rmsprl.errors import require
 from rmsprl.loop.callbacks import (
     CheckpointAtRolloutStart,
     IterationCallback,
@@ -41,60 +39,13 @@ from rmsprl.loop.callbacks import (
 from rmsprl.loop.curriculum import CurriculumIteration, resumed_progress
 from rmsprl.loop.driver import SeedRun
 from rmsprl.loop.episodes import CurriculumWrapper
-from rmsprl.rundir import atomic, layout
-from rmsprl.rundir.checkpoint import Checkpoint, latest_checkpoint, write_checkpoint
+from rmsprl.loop.life import RunLife, check_schedule
+from rmsprl.rundir import layout
+from rmsprl.rundir.checkpoint import Checkpoint
 from rmsprl.rundir.layout import MetricsWriter, metric_columns
-from rmsprl.rundir.planning import FINISHED, StartPlan, plan_start, prepare
+from rmsprl.rundir.planning import StartPlan
 
 log = logging.getLogger(__name__)
-
-
-def check_schedule(n_step: int, iterations: int, eval_every: int, keep_checkpoints: int) -> None:
-    """The loop's settings, each an integer in its range; raises ConfigError naming the field."""
-    for name, value in (
-        ("n_step", n_step),
-        ("iterations", iterations),
-        ("eval_every", eval_every),
-        ("keep_checkpoints", keep_checkpoints),
-    ):
-        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-            raise ConfigError(name, f"must be an integer >= 1, got {value!r}")
-    for name, value, limit in (
-        ("n_step", n_step, limits.MAX_N_STEP),
-        ("iterations", iterations, limits.MAX_ITERATIONS),
-        ("keep_checkpoints", keep_checkpoints, limits.MAX_KEEP_CHECKPOINTS),
-    ):
-        if value > limit:
-            raise ConfigError(name, f"must be an integer <= {limit}, got {value!r}")
-    if n_step * iterations > limits.MAX_ENV_STEPS:
-        raise ConfigError(
-            "n_step",
-            f"n_step x iterations must be <= {limits.MAX_ENV_STEPS} env steps, got "
-            f"{n_step} x {iterations} = {n_step * iterations}",
-        )
-
-
-@contextlib.contextmanager
-def write_errors(
-    run_dir: Path, when: Callable[[], str], path: Path | None = None
-) -> Iterator[None]:
-    """Turn a failed write (full disk, read-only directory) into one clear RunError: an
-    :class:`atomic.WriteError` names its file; any other OS error is one of ``path``'s. The
-    message says ``when()`` (``at iteration 7``) and what survives in ``run_dir``."""
-    try:
-        yield
-    except OSError as err:
-        if not isinstance(err, atomic.WriteError) and path is None:
-            raise
-        where = err.path if isinstance(err, atomic.WriteError) else path
-        last = latest_checkpoint(run_dir)
-        kept = (
-            f"the last complete checkpoint, {last.name}, is intact" if last else "no checkpoint yet"
-        )
-        raise RunError(
-            f"cannot write {where} ({err.strerror or err}) {when()}; {kept}: make room or fix "
-            "permissions, then rerun the same command to resume"
-        ) from None
 
 
 class CurriculumRunner:
@@ -139,6 +90,13 @@ class CurriculumRunner:
         self.progress_bar = progress_bar
         self.columns = [*metric_columns(run.teacher.context_dim), *run.teacher.extra_metric_names()]
         self.curriculum = self._curriculum(run.train_env)
+        self.life = RunLife(
+            self.output_dir,
+            self.run_config,
+            iterations,
+            keep_checkpoints,
+            lambda: f"at iteration {self.curriculum.iteration}",
+        )
 
     @property
     def metrics_path(self) -> Path:
@@ -155,7 +113,7 @@ class CurriculumRunner:
     def plan(self) -> StartPlan:
         """What running in this directory will do (start, resume, nothing), deciding by reading
         only; raises a one-line ConfigError (CheckpointError) when the start must be refused."""
-        return plan_start(self.output_dir, self.run_config, self.iterations)
+        return self.life.plan()
 
     def run(
         self, plan: StartPlan | None = None, writers: Sequence[RowWriter] = ()
@@ -168,11 +126,8 @@ class CurriculumRunner:
         """
         self.output_dir.mkdir(parents=True, exist_ok=True)
         plan = self.plan() if plan is None else plan
-        with self._write_errors(self.output_dir):
-            prepare(self.output_dir, plan, self.run_config, self.iterations)
-        if plan.kind == FINISHED:
-            log.info("%s already holds this finished run; nothing to do", self.output_dir)
-            return layout.read_rows(self.metrics_path)
+        if (finished := self.life.prepare(plan)) is not None:
+            return finished
         if plan.checkpoint is not None:
             self.restore(plan.checkpoint)
             log.info(
@@ -187,9 +142,7 @@ class CurriculumRunner:
         checkpoints = CheckpointAtRolloutStart(self.checkpoint, self.iterations)
         with (
             self._write_errors(),
-            contextlib.closing(
-                MetricsWriter(self.metrics_path, self.columns, self.curriculum.rows)
-            ) as metrics,
+            contextlib.closing(self.life.metrics(self.columns, self.curriculum.rows)) as metrics,
             logging_redirect_tqdm(),
             tqdm(
                 total=self.iterations * self.n_step,
@@ -227,18 +180,14 @@ class CurriculumRunner:
         return self.curriculum.rows
 
     def _write_final_results(self, metrics: MetricsWriter) -> None:
-        """The final files, each atomically, and the final checkpoint (the only one that stays:
-        a larger ``runner.iterations`` continues from it), then the marker that makes the run
-        finished. A kill or a full disk before the marker leaves an unfinished run that resumes
-        from its last checkpoint; after it, a finished one."""
-        metrics.rewrite(self.curriculum.rows)
-        with atomic.writing(self.policy_path), atomic.replacing(self.policy_path) as tmp:
-            self.learner.save(tmp, exclude=["replay_buffer"])
-        with atomic.writing(self.teacher_path):
-            atomic.write_text(self.teacher_path, json.dumps(self.teacher.state_dict(), indent=1))
-        self.checkpoint(keep=1)
-        with atomic.writing(self.output_dir / layout.MARKER_FILE):
-            layout.write_marker(self.output_dir, self.iterations, self.run_config)
+        """The run directory's final files, checkpoint and marker (:meth:`RunLife.finish`)."""
+        self.life.finish(
+            metrics,
+            self.curriculum.rows,
+            lambda path: self.learner.save(path, exclude=["replay_buffer"]),
+            self.teacher.state_dict(),
+            lambda: self.checkpoint(keep=1),
+        )
 
     def checkpoint(self, keep: int | None = None) -> Path:
         """Write a checkpoint of the whole run as it stands (called between SB3 rollouts, and
@@ -252,20 +201,10 @@ class CurriculumRunner:
             "rows": self.curriculum.rows,
             "wall_s": self.curriculum.wall_s,
         }
-        with atomic.writing(self.output_dir / layout.CHECKPOINTS_DIR):
-            return write_checkpoint(
-                self.output_dir,
-                self.curriculum.iteration,
-                self.learner,
-                state,
-                self.run_config,
-                keep=self.keep_checkpoints if keep is None else keep,
-            )
+        return self.life.checkpoint(self.curriculum.iteration, self.learner, state, keep)
 
     def _write_errors(self, path: Path | None = None) -> contextlib.AbstractContextManager:
-        return write_errors(
-            self.output_dir, lambda: f"at iteration {self.curriculum.iteration}", path
-        )
+        return self.life.write_errors(path)
 
     def restore(self, checkpoint: Checkpoint) -> None:
         """Continue from ``checkpoint``: learner, replay buffer, env, teacher and generators."""

@@ -6,9 +6,9 @@ step for all seeds' networks (:class:`rmsprl.learners.batched_sac.SeedBatchedSAC
 is each seed's own, and the single run's: its teacher, its env and
 :class:`~rmsprl.loop.episodes.CurriculumWrapper`, its evaluator, its
 :class:`~rmsprl.loop.curriculum.CurriculumIteration` (Algorithm 1's iteration end) and its run
-directory, written by the same pieces as a single run's (:mod:`rmsprl.rundir.planning`,
-:class:`~rmsprl.rundir.layout.MetricsWriter`, :mod:`rmsprl.rundir.checkpoint`, the row writers of
-:mod:`rmsprl.loop.callbacks`), so that the reports read a group's runs as they read single runs.
+directory, written by the same :class:`~rmsprl.loop.life.RunLife` as a single run's (and the
+row writers of :mod:`rmsprl.loop.callbacks`), so that the reports read a group's runs as they
+read single runs.
 
 Per lockstep step (SB3's ``collect_rollouts`` for one env): the learner acts for every seed;
 each env steps, and an episode that ends is reset at once (the final observation is what is
@@ -31,7 +31,6 @@ seed with no checkpoint of that iteration) run as a group of their own.
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -52,16 +51,15 @@ from rmsprl.loop.curriculum import CurriculumIteration, resumed_progress
 from rmsprl.loop.driver import SeedRun
 from rmsprl.loop.episodes import CurriculumWrapper
 from rmsprl.loop.evaluation import evaluate_together
-from rmsprl.loop.runner import check_schedule, write_errors
+from rmsprl.loop.life import RunLife, check_schedule
 from rmsprl.rundir import atomic, layout
 from rmsprl.rundir.checkpoint import (
     Checkpoint,
     checkpoint_root,
     read_checkpoint,
-    write_checkpoint,
 )
 from rmsprl.rundir.layout import CHECKPOINT_PREFIX, MetricsWriter, metric_columns
-from rmsprl.rundir.planning import FINISHED, RESUME, StartPlan, plan_start, prepare
+from rmsprl.rundir.planning import RESUME, StartPlan
 from rmsprl.teachers import Teacher
 
 log = logging.getLogger(__name__)
@@ -113,6 +111,7 @@ class _Member:
     curriculum: CurriculumIteration
     obs: np.ndarray
     env: CurriculumWrapper
+    life: RunLife
     logger: Logger | None = None
     metrics: MetricsWriter | None = None
 
@@ -174,28 +173,28 @@ class SeedGroupRunner:
         self.eval_every = eval_every
         self.keep_checkpoints = keep_checkpoints
         self.progress_bar = progress_bar
+        self.lives = [
+            RunLife(r.output_dir, r.run_config, iterations, keep_checkpoints, _seed_label(r))
+            for r in runs
+        ]
         # The whole group's learner, when the caller built it (to check its settings early).
         self.learner = learner
 
     def plan_all(self) -> list[StartPlan]:
         """Each seed's start (fresh, resume, finished), deciding by reading only; raises the
         first seed's one-line ConfigError (CheckpointError) when a start must be refused."""
-        return [plan_start(r.output_dir, r.run_config, self.iterations) for r in self.runs]
+        return [life.plan() for life in self.lives]
 
     def run_all(self, plans: Sequence[StartPlan] | None = None) -> list[list[dict[str, Any]]]:
         """Run (or resume, or find finished) every seed; return each seed's metrics rows."""
         for r in self.runs:
             r.output_dir.mkdir(parents=True, exist_ok=True)
         plans = self.plan_all() if plans is None else list(plans)
-        for r, plan in zip(self.runs, plans, strict=True):
-            with self._write_errors(r, r.output_dir):
-                prepare(r.output_dir, plan, r.run_config, self.iterations)
         results: dict[int, list[dict[str, Any]]] = {}
         pending: list[tuple[int, Checkpoint | None]] = []
-        for i, (r, plan) in enumerate(zip(self.runs, plans, strict=True)):
-            if plan.kind == FINISHED:
-                log.info("%s already holds this finished run; nothing to do", r.output_dir)
-                results[i] = layout.read_rows(r.output_dir / layout.METRICS_FILE)
+        for i, (life, plan) in enumerate(zip(self.lives, plans, strict=True)):
+            if (finished := life.prepare(plan)) is not None:
+                results[i] = finished
             else:
                 pending.append((i, plan.checkpoint if plan.kind == RESUME else None))
         for members in _resume_groups(self.runs, pending):
@@ -241,7 +240,7 @@ class SeedGroupRunner:
             self.learner = self.learner_for(runs, self.make_learner)
         learner = self.learner
         members = [
-            self._member(k, r, c) for k, (r, (_, c)) in enumerate(zip(runs, starts, strict=True))
+            self._member(k, self.runs[i], c, self.lives[i]) for k, (i, c) in enumerate(starts)
         ]
         if starts[0][1] is not None:
             learner.load_seed_state_dicts([_SeedFiles.load(c) for _, c in starts])
@@ -260,13 +259,7 @@ class SeedGroupRunner:
                 events = m.run.output_dir / layout.TENSORBOARD_DIR
                 m.logger = configure(str(events), ["tensorboard"])
                 m.metrics = stack.enter_context(
-                    contextlib.closing(
-                        MetricsWriter(
-                            m.run.output_dir / layout.METRICS_FILE,
-                            _columns(m.run.teacher),
-                            m.curriculum.rows,
-                        )
-                    )
+                    contextlib.closing(m.life.metrics(_columns(m.run.teacher), m.curriculum.rows))
                 )
                 m.curriculum.start_clock()
             stack.enter_context(logging_redirect_tqdm())
@@ -315,7 +308,9 @@ class SeedGroupRunner:
         for m, obs in zip(members, envs.obs, strict=True):
             m.obs = obs.copy()
 
-    def _member(self, k: int, run: SeedRun, checkpoint: Checkpoint | None) -> _Member:
+    def _member(
+        self, k: int, run: SeedRun, checkpoint: Checkpoint | None, life: RunLife
+    ) -> _Member:
         if checkpoint is None:
             env = run.train_env
             obs, _ = env.reset(seed=run.seed)  # SB3 seeds the first reset with the run's seed
@@ -335,7 +330,7 @@ class SeedGroupRunner:
             eval_every=self.eval_every,
             **progress,
         )
-        return _Member(k, run, curriculum, np.asarray(obs), env)
+        return _Member(k, run, curriculum, np.asarray(obs), env, life)
 
     def _end_iteration(
         self,
@@ -376,31 +371,19 @@ class SeedGroupRunner:
             "wall_s": m.curriculum.wall_s,
         }
         files = _SeedFiles(self.learner.seed_state_dict(m.index))
-        with atomic.writing(m.run.output_dir / layout.CHECKPOINTS_DIR):
-            return write_checkpoint(
-                m.run.output_dir,
-                m.curriculum.iteration,
-                files,
-                state,
-                m.run.run_config,
-                keep=self.keep_checkpoints if keep is None else keep,
-            )
+        return m.life.checkpoint(m.curriculum.iteration, files, state, keep)
 
     def _write_final_results(self, m: _Member) -> None:
-        """As :meth:`rmsprl.loop.runner.CurriculumRunner._write_final_results`: the final files,
-        each atomically, and the final checkpoint, then the marker. ``policy.zip`` is the
-        seed's networks as an SB3 SAC model (``SAC.load`` reads it)."""
-        out = m.run.output_dir
-        m.metrics.rewrite(m.curriculum.rows)
-        policy = out / layout.POLICY_FILE
-        with atomic.writing(policy), atomic.replacing(policy) as tmp:
-            self.learner.save_sb3(m.index, tmp, m.env)
-        teacher = out / layout.TEACHER_FILE
-        with atomic.writing(teacher):
-            atomic.write_text(teacher, json.dumps(m.run.teacher.state_dict(), indent=1))
-        self._checkpoint(m, keep=1)
-        with atomic.writing(out / layout.MARKER_FILE):
-            layout.write_marker(out, self.iterations, m.run.run_config)
+        """The seed's final files, checkpoint and marker (:meth:`RunLife.finish`, as a single
+        run's); ``policy.zip`` is the seed's networks as an SB3 SAC model (``SAC.load`` reads
+        it)."""
+        m.life.finish(
+            m.metrics,
+            m.curriculum.rows,
+            lambda path: self.learner.save_sb3(m.index, path, m.env),
+            m.run.teacher.state_dict(),
+            lambda: self._checkpoint(m, keep=1),
+        )
         write_hparams(m.logger, m.run.run_config, m.curriculum.rows, m.run.labels)
 
     @contextlib.contextmanager
@@ -412,14 +395,14 @@ class SeedGroupRunner:
             path = Path(err.path).resolve()
             for m in members:
                 if m.run.output_dir.resolve() in path.parents:
-                    with self._write_errors(m.run, None):
+                    with m.life.write_errors():
                         raise
             raise
 
-    @staticmethod
-    def _write_errors(run: SeedRun, path: Path | None) -> contextlib.AbstractContextManager:
-        """A failed write as the single run reports it: one RunError naming the file."""
-        return write_errors(run.output_dir, lambda: f"(seed {run.seed})", path)
+
+def _seed_label(run: SeedRun) -> Callable[[], str]:
+    """Where a failed write's message says the run was: its seed."""
+    return lambda: f"(seed {run.seed})"
 
 
 def _columns(teacher: Teacher) -> list[str]:
