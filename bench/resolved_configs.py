@@ -15,23 +15,30 @@ from omegaconf import OmegaConf
 import rmsprl
 
 try:
-    from rmsprl.app import jobs  # registers resolvers and schemas
-except ImportError:
-    import rmsprl.__main__  # noqa
-    from rmsprl import jobs  # noqa
-conf = rmsprl.CONF_DIR
-groups = {
-    g: sorted(p.stem for p in (conf / g).glob("*.yaml"))
-    for g in ("case", "teacher", "learner", "protocol", "budget", "mapping")
-}
-out = {}
-with initialize_config_dir(str(conf), version_base=None):
-    for combo in itertools.product(*groups.values()):
-        overrides = [f"{g}={v}" for g, v in zip(groups, combo)]
-        try:
-            cfg = compose("config", overrides=overrides)
-            out[" ".join(overrides)] = OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
-        except Exception as e:
-            out[" ".join(overrides)] = f"ERROR {type(e).__name__}: {str(e).splitlines()[0]}"
-json.dump(out, open(sys.argv[1], "w"), sort_keys=True, default=str)
-print(len(out), sum(isinstance(v, str) for v in out.values()))
+    from rmsprl.app import jobs  # noqa: F401  (registers the resolvers and the schemas)
+except ImportError:  # a commit before the subpackages
+    from rmsprl import jobs  # noqa: F401
+
+GROUPS = ("case", "teacher", "learner", "protocol", "budget", "mapping")
+
+
+def main(out: str) -> None:
+    options = {g: sorted(p.stem for p in (rmsprl.CONF_DIR / g).glob("*.yaml")) for g in GROUPS}
+    resolved: dict[str, object] = {}
+    with initialize_config_dir(str(rmsprl.CONF_DIR), version_base=None):
+        for combo in itertools.product(*options.values()):
+            overrides = [f"{g}={v}" for g, v in zip(options, combo, strict=True)]
+            try:
+                cfg = compose("config", overrides=overrides)
+                value = OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
+            except Exception as err:  # a combination that does not compose is recorded as such
+                value = f"ERROR {type(err).__name__}: {str(err).splitlines()[0]}"
+            resolved[" ".join(overrides)] = value
+    with open(out, "w") as f:
+        json.dump(resolved, f, sort_keys=True, default=str)
+    errors = sum(isinstance(v, str) for v in resolved.values())
+    sys.stdout.write(f"{len(resolved)} combinations, {errors} that do not compose\n")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
