@@ -23,7 +23,7 @@ import numpy as np
 from common import Figure, load_config, one_core, parse_args, print_figures, summary
 from hydra.utils import instantiate
 
-from rmsprl.loop.episodes import CurriculumWrapper
+from rmsprl.teachers.episodes import CurriculumWrapper
 
 CASES = ("two_door", "swimmer", "halfcheetah")
 FULL = {"steps": 5000, "repeats": 5}

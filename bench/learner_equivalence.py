@@ -26,8 +26,8 @@ from omegaconf import OmegaConf
 from rmsprl import CONF_DIR
 from rmsprl.analysis import learner_equivalence
 from rmsprl.analysis.learner_equivalence import CURVES_FILE
-from rmsprl.envs.lockstep import LockstepEnvs
 from rmsprl.loop.collect import collect_step
+from rmsprl.loop.lockstep import LockstepEnvs
 
 log = logging.getLogger(__name__)
 

@@ -11,7 +11,7 @@ swimmer and halfcheetah, 256x256 ReLU nets, batch 256, train_freq 8, map), produ
 observations, the random-action phase shortened to ``--learning-starts`` steps. The group
 steps ``--n-seeds`` envs in lockstep as the app's runner does: one action call (which also
 stores the previous step), the envs' step in their curriculum wrappers
-(``rmsprl.envs.lockstep``: the two-door grid's as arrays; contexts drawn uniformly, not by a
+(``rmsprl.loop.lockstep``: the two-door grid's as arrays; contexts drawn uniformly, not by a
 teacher), the host's part of the store, and every ``train_freq`` steps one training call for
 all seeds. SB3's SAC (``learner=sac``) and, on ``--sbx-cases``, sbx's (``learner=sbx_sac``,
 what a user would run instead: one seed a process, 8 gradient steps a call) run one seed with
@@ -47,10 +47,10 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 import rmsprl  # noqa: F401  (registers the env ids)
-from rmsprl.envs.lockstep import LockstepEnvs
 from rmsprl.loop.collect import collect_step
-from rmsprl.loop.episodes import CurriculumWrapper
+from rmsprl.loop.lockstep import LockstepEnvs
 from rmsprl.reward_machines import RewardMachineWrapper
+from rmsprl.teachers.episodes import CurriculumWrapper
 
 FULL = {"n_seeds": 10, "steps": 2000, "repeats": 3, "learning_starts": 500, "eval_repeats": 3}
 QUICK = {"n_seeds": 4, "steps": 100, "repeats": 1, "learning_starts": 50, "eval_repeats": 1}

@@ -20,7 +20,7 @@ import torch
 from common import Figure, load_config, one_core, parse_args, print_figures, summary
 from hydra.utils import instantiate
 
-from rmsprl.loop.episodes import CurriculumWrapper
+from rmsprl.teachers.episodes import CurriculumWrapper
 
 FULL = {"repeats": 7, "steps": 16384}
 QUICK = {"repeats": 2, "steps": 2048}

@@ -26,10 +26,10 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
-from rmsprl.app import targets
+from rmsprl import targets
 from rmsprl.app.cli_help import CHOICES
-from rmsprl.app.config_errors import first_line, unknown_key
 from rmsprl.app.jobs import RunFailed, check, exclusive, record_failure, record_refusal, run
+from rmsprl.config_errors import first_line, unknown_key
 from rmsprl.errors import ConfigError, cause_of, full_key
 from rmsprl.rundir import hydra_run
 from rmsprl.rundir.layout import RunPathError

@@ -1,7 +1,7 @@
 """Errors for bad input (naming the field, what it got and what is allowed) and for runs.
 
 Standard library only: every layer raises these (reward machines, envs, teachers); the entry
-point turns Hydra's and OmegaConf's errors into them (:mod:`rmsprl.app.config_errors`).
+point turns Hydra's and OmegaConf's errors into them (:mod:`rmsprl.config_errors`).
 """
 
 from __future__ import annotations

@@ -32,9 +32,8 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from rmsprl import CONF_DIR, choices, limits
-from rmsprl.app import extras, targets
-from rmsprl.app.config_errors import config_section, first_line, unknown_key
+from rmsprl import CONF_DIR, choices, extras, limits, targets
+from rmsprl.config_errors import config_section, first_line, unknown_key
 from rmsprl.errors import ConfigError, full_key
 
 

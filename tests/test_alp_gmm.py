@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from conftest import two_door_teacher
 
-from rmsprl.loop.episodes import Episode
 from rmsprl.teachers import ALPGMMTeacher
+from rmsprl.teachers.episodes import Episode
 
 
 def make_teacher(**overrides) -> ALPGMMTeacher:

@@ -384,7 +384,7 @@ def test_a_learner_without_its_extra_is_refused_with_the_install_command(tmp_pat
 
 
 def test_the_install_command_of_a_wheel_is_pip_from_the_index(tmp_path):
-    from rmsprl.app.extras import install_hint
+    from rmsprl.extras import install_hint
 
     installed = tmp_path / "site-packages" / "rmsprl"
     installed.mkdir(parents=True)

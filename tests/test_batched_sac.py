@@ -12,9 +12,9 @@ batched_sac = pytest.importorskip("rmsprl.learners.batched_sac", exc_type=Import
 gym = pytest.importorskip("gymnasium")
 from gymnasium import spaces  # noqa: E402
 
-from rmsprl.envs.lockstep import LockstepEnvs  # noqa: E402
 from rmsprl.errors import ConfigError  # noqa: E402
 from rmsprl.loop.collect import collect_step  # noqa: E402
+from rmsprl.loop.lockstep import LockstepEnvs  # noqa: E402
 
 SeedBatchedSAC = batched_sac.SeedBatchedSAC
 OBS = spaces.Box(-5.0, 5.0, shape=(3,), dtype=np.float32)

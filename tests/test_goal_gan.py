@@ -8,8 +8,8 @@ import torch
 from conftest import two_door_teacher
 
 from rmsprl.distributions import GaussianContextDistribution
-from rmsprl.loop.episodes import Episode
 from rmsprl.teachers import GoalGANTeacher
+from rmsprl.teachers.episodes import Episode
 
 # Fewer GAN iterations where a test only needs the machinery, not a well-trained GAN.
 FAST = dict(pretrain_iterations=30, train_iterations=30)

@@ -15,7 +15,7 @@ import pytest
 
 
 def _authorize_everywhere() -> None:
-    """``rmsprl/app/targets.py`` (the allow-list) wraps the one function Hydra authorises each
+    """``rmsprl/targets.py`` (the allow-list) wraps the one function Hydra authorises each
     ``_target_`` with, in the three modules that import it; they must share it."""
     from hydra._internal import logging_config, target_policy
     from hydra._internal.instantiate import _instantiate2
@@ -57,7 +57,7 @@ def _run_and_report() -> None:
 
 
 def _core_plugins() -> None:
-    """``rmsprl/app/targets.py`` allows ``hydra._internal.core_plugins.``: Hydra's basic launcher
+    """``rmsprl/targets.py`` allows ``hydra._internal.core_plugins.``: Hydra's basic launcher
     and sweeper live there, and the default configs name them."""
     for module, name in (("basic_launcher", "BasicLauncher"), ("basic_sweeper", "BasicSweeper")):
         found = importlib.import_module(f"hydra._internal.core_plugins.{module}")
@@ -92,11 +92,11 @@ def _launcher_helpers() -> None:
 
 PRIVATE_API: dict[str, tuple[str, Callable[[], None]]] = {
     "hydra._internal.target_policy._authorize_target_name": (
-        "rmsprl/app/targets.py (the allow-list's guard)",
+        "rmsprl/targets.py (the allow-list's guard)",
         _authorize_everywhere,
     ),
     "hydra._internal.instantiate._instantiate2._authorize_target_name": (
-        "rmsprl/app/targets.py (the allow-list's guard)",
+        "rmsprl/targets.py (the allow-list's guard)",
         _instantiate_calls_authorize,
     ),
     "hydra._internal.utils.run_and_report": (
@@ -104,7 +104,7 @@ PRIVATE_API: dict[str, tuple[str, Callable[[], None]]] = {
         _run_and_report,
     ),
     "hydra._internal.core_plugins": (
-        "rmsprl/app/targets.py (ALLOWED: Hydra's basic launcher and sweeper)",
+        "rmsprl/targets.py (ALLOWED: Hydra's basic launcher and sweeper)",
         _core_plugins,
     ),
     "hydra.core.singleton.Singleton.get_state/set_state": (

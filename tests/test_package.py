@@ -153,3 +153,48 @@ def test_the_analysis_reads_run_directories_and_trains_nothing():
     assert "rmsprl.learners.batched_sac" in imported_modules(
         REPO / "bench" / "learner_equivalence.py"
     )
+
+
+def part_of(module: str) -> str | None:
+    """The part of rmsprl ``module`` is in: its subpackage (``rmsprl.loop``), or itself for a
+    module at the top of the package; None for the package's ``__init__`` and outside rmsprl."""
+    names = module.split(".")
+    if names[0] != "rmsprl" or len(names) == 1:
+        return None
+    top = REPO / "rmsprl" / names[1]
+    if top.is_dir():
+        return f"rmsprl.{names[1]}"
+    return f"rmsprl.{names[1]}" if top.with_suffix(".py").is_file() else None
+
+
+def a_loop(imports: dict[str, set[str]]) -> list[str] | None:
+    """A cycle of ``imports`` (part -> the parts it imports) as its parts in order, if any."""
+    done: set[str] = set()
+
+    def visit(part: str, path: list[str]) -> list[str] | None:
+        if part in path:
+            return [*path[path.index(part) :], part]
+        if part in done:
+            return None
+        for imported in sorted(imports.get(part, ())):
+            if found := visit(imported, [*path, part]):
+                return found
+        done.add(part)
+        return None
+
+    return next((found for part in sorted(imports) if (found := visit(part, []))), None)
+
+
+def test_no_two_parts_of_the_package_import_each_other():
+    """Each subpackage of rmsprl/ and each module at its top is a part; what the parts import
+    of each other has no loop, of any length (the teachers did import the loop's episodes
+    while the loop imported the teachers)."""
+    imports: dict[str, set[str]] = {}
+    for path in (REPO / "rmsprl").rglob("*.py"):
+        names = path.relative_to(REPO).with_suffix("").parts
+        if (part := part_of(".".join(names))) is None:
+            continue
+        imported = {part_of(m) for m in imported_modules(path)} - {None, part}
+        imports.setdefault(part, set()).update(imported)
+    assert a_loop(imports) is None, " imports ".join(a_loop(imports) or [])
+    assert a_loop({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]

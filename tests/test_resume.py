@@ -373,7 +373,7 @@ def test_a_run_started_before_the_modules_moved_resumes_to_the_same_rows(
     state_file = checkpoint / layout.STATE_FILE
     _as_recorded_before_the_move(state_file)
     data = state_file.read_bytes()
-    assert b"rmsprl.episodes" in data and b"rmsprl.loop.episodes" not in data
+    assert b"rmsprl.episodes" in data and b"rmsprl.teachers.episodes" not in data
     manifest = json.loads((checkpoint / layout.MANIFEST_FILE).read_text())
     manifest["files"][layout.STATE_FILE] = atomic.file_record(state_file)
     (checkpoint / layout.MANIFEST_FILE).write_text(json.dumps(manifest))

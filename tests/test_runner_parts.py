@@ -9,8 +9,8 @@ from rmsprl.distributions import GaussianContextDistribution
 from rmsprl.envs.two_door import SUPPLEMENT_BOX, TWO_DOOR_MACHINE, TwoDoorEnv
 from rmsprl.errors import ConfigError
 from rmsprl.loop.callbacks import IterationLog
-from rmsprl.loop.episodes import CurriculumWrapper, EpisodeBatch
 from rmsprl.loop.evaluation import Evaluator
+from rmsprl.teachers.episodes import CurriculumWrapper, EpisodeBatch
 
 # The supplement's layout: equal action bins, the box at columns 15..19, rows 20..24.
 SUPPLEMENT = {"action_map": "equal_bins", "box": SUPPLEMENT_BOX}

@@ -66,12 +66,12 @@ def test_a_seed_learns_the_same_alone_and_in_a_group(tmp_path):
 def test_envs_stepped_as_arrays_give_the_runs_of_envs_stepped_one_by_one(
     tmp_path, monkeypatch, teacher
 ):
-    """The two-door envs of a group stepped as one array (rmsprl/envs/lockstep.py) and each on
+    """The two-door envs of a group stepped as one array (rmsprl/loop/lockstep.py) and each on
     its own: the same rows, teachers and final learner states, with episodes that end at walls,
     at the goal's machine states and at the time limit; product observations or not."""
     from rmsprl.envs import batch as batch_module
-    from rmsprl.envs.lockstep import LockstepEnvs
     from rmsprl.envs.two_door_batch import TwoDoorBatch
+    from rmsprl.loop.lockstep import LockstepEnvs
 
     extra = [f"teacher={teacher}", "env.max_episode_steps=60"]
     group = build_group(configs([1, 2], *extra), [tmp_path / "x1", tmp_path / "x2"])

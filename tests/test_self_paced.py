@@ -10,9 +10,9 @@ from conftest import two_door_teacher
 
 from rmsprl.distributions import GaussianContextDistribution
 from rmsprl.envs.two_door import TWO_DOOR_MACHINE, TWO_DOOR_MAPPING
-from rmsprl.loop.episodes import Episode, EpisodeBatch
 from rmsprl.reward_machines import ContextMapping
 from rmsprl.teachers import SelfPacedTeacher, self_paced
+from rmsprl.teachers.episodes import Episode, EpisodeBatch
 
 TRANSITIONS = TWO_DOOR_MACHINE.rm_transitions
 

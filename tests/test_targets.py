@@ -8,9 +8,9 @@ import sys
 import pytest
 from conftest import CONF, REPO, TINY, run_app
 
-from rmsprl.app import targets
-from rmsprl.app.targets import ALLOW_ANY_VARIABLE, check_config
+from rmsprl import targets
 from rmsprl.errors import ConfigError
+from rmsprl.targets import ALLOW_ANY_VARIABLE, check_config
 
 # A standard-library function Hydra's block list lets through, which runs a command.
 RUNS_A_COMMAND = "uuid._get_command_stdout"
@@ -131,7 +131,7 @@ def test_a_config_cannot_lift_the_allow_list_for_its_own_job(tmp_path):
 
 def test_the_lift_is_read_from_the_environment_the_process_starts_with():
     lifted = subprocess.run(
-        [sys.executable, "-c", "from rmsprl.app import targets; print(targets.lifted())"],
+        [sys.executable, "-c", "from rmsprl import targets; print(targets.lifted())"],
         env={**os.environ, ALLOW_ANY_VARIABLE: "1"},
         capture_output=True,
         text=True,

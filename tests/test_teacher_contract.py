@@ -35,9 +35,9 @@ from hydra.utils import instantiate
 from rmsprl.app.build import build_runner
 from rmsprl.distributions import GaussianContextDistribution
 from rmsprl.errors import ConfigError
-from rmsprl.loop.episodes import Episode
 from rmsprl.rundir.layout import metric_columns
 from rmsprl.teachers import ALPGMMTeacher, GoalGANTeacher, Teacher
+from rmsprl.teachers.episodes import Episode
 
 SELF_PACED = ("spdl", "intermediate_sprl", "rm_sprl", "rm_sprl_published")
 # Fewer GAN iterations where a test needs the machinery, not a well-trained GAN.

@@ -10,7 +10,7 @@ import pytest
 from test_self_paced import TRANSITIONS, episodes_from, make_teacher, run_synthetic
 
 from rmsprl.distributions import GaussianContextDistribution
-from rmsprl.loop.episodes import EpisodeBatch
+from rmsprl.teachers.episodes import EpisodeBatch
 
 PUBLISHED_ALPHA = dict(alpha_discount=False, alpha_max=1e5, alpha_offset="at_k_alpha")
 

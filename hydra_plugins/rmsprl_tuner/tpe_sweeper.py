@@ -165,7 +165,7 @@ def _teacher_metrics(cfg: DictConfig) -> tuple:
     """The extra ``metrics.csv`` columns of the job's teacher class (its ``extra_metrics``)."""
     from hydra.utils import get_class
 
-    from rmsprl.app import targets
+    from rmsprl import targets
 
     name = OmegaConf.select(cfg, "teacher._target_")
     if not isinstance(name, str) or not targets.is_allowed(name):

@@ -18,15 +18,15 @@ from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from rmsprl import schema
-from rmsprl.app.config_errors import config_section
 from rmsprl.app.tracking import RunLabels, Tracker
+from rmsprl.config_errors import config_section
 from rmsprl.errors import ConfigError
 from rmsprl.learners import devices
 from rmsprl.loop.driver import Driver, Runner, SeedRun
-from rmsprl.loop.episodes import CurriculumWrapper
 from rmsprl.loop.seed_group import SeedGroupRunner
 from rmsprl.rundir import layout
 from rmsprl.rundir.hydra_run import run_labels
+from rmsprl.teachers.episodes import CurriculumWrapper
 
 
 def build_seed_run(

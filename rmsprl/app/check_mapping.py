@@ -29,7 +29,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from rmsprl import schema
-from rmsprl.app.config_errors import config_section
+from rmsprl.config_errors import config_section
 from rmsprl.errors import ConfigError
 from rmsprl.reward_machines.derive import (
     ProbeSettings,

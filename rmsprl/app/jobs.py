@@ -38,7 +38,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from rmsprl import schema
 from rmsprl.app import cli_help
-from rmsprl.app.config_errors import field_as_written
+from rmsprl.config_errors import field_as_written
 from rmsprl.errors import ConfigError, RunError
 from rmsprl.learners.devices import describe as describe_device
 from rmsprl.learners.devices import package_version

@@ -28,8 +28,8 @@ import numpy as np
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
-from rmsprl.app.extras import install_hint
 from rmsprl.errors import ConfigError
+from rmsprl.extras import install_hint
 from rmsprl.rundir import layout
 
 log = logging.getLogger("rmsprl.app.play")
@@ -82,7 +82,7 @@ def locate(path: Path) -> tuple[Path, Path | None]:
 
 def read_config(run_dir: Path) -> DictConfig:
     """The run's composed config, its ``_target_``s checked against the app's allow-list."""
-    from rmsprl.app import targets
+    from rmsprl import targets
 
     path = run_dir / layout.RUN_CONFIG_FILE
     try:
@@ -203,7 +203,7 @@ def env_settings(node: Any) -> tuple[str, dict[str, Any]]:
         raise PlayError(f"env._target_: got {target!r}; allowed: 'gymnasium.make'")
     if node.get("id") not in ids:
         raise PlayError(f"env.id: got {node.get('id')!r}; allowed: one of {ids}")
-    from rmsprl.app.targets import HYDRA_KEYS
+    from rmsprl.targets import HYDRA_KEYS
 
     kwargs = {key: value for key, value in node.items() if key not in HYDRA_KEYS}
     if (where := _first_key(kwargs, _is_target_node, "env")) is not None:

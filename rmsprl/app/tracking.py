@@ -32,8 +32,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rmsprl.app.extras import install_hint
 from rmsprl.errors import ConfigError
+from rmsprl.extras import install_hint
 from rmsprl.rundir import atomic, layout
 
 log = logging.getLogger(__name__)

@@ -11,8 +11,8 @@ from __future__ import annotations
 import importlib.metadata
 from typing import Any
 
-from rmsprl.app.extras import EXTRA_OF_MODULE
 from rmsprl.errors import ConfigError
+from rmsprl.extras import EXTRA_OF_MODULE
 
 
 def _uses_jax(target: str) -> bool:

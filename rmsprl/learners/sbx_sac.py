@@ -36,8 +36,8 @@ xla.one_thread(__name__)
 
 import numpy as np  # noqa: E402
 
-from rmsprl.app.extras import install_hint  # noqa: E402
 from rmsprl.errors import ConfigError  # noqa: E402
+from rmsprl.extras import install_hint  # noqa: E402
 
 
 class MissingExtraError(ConfigError, ImportError):

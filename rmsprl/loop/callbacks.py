@@ -20,8 +20,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import HParam, Logger
 from tqdm import tqdm
 
-from rmsprl.app.targets import HYDRA_KEYS
 from rmsprl.loop.curriculum import CurriculumIteration
+from rmsprl.targets import HYDRA_KEYS
 
 log = logging.getLogger(__name__)
 

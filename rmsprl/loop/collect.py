@@ -17,7 +17,7 @@ import numpy as np
 
 
 class SeedEnvs(Protocol):
-    """The seeds' envs, stepped together (:class:`rmsprl.envs.lockstep.LockstepEnvs`)."""
+    """The seeds' envs, stepped together (:class:`rmsprl.loop.lockstep.LockstepEnvs`)."""
 
     obs: np.ndarray
     """``[n_seeds, *obs]``: what each seed acts on next (an ended episode already reset)."""

@@ -17,9 +17,9 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 
-from rmsprl.loop.episodes import CurriculumWrapper
 from rmsprl.loop.evaluation import Evaluator
 from rmsprl.teachers import Teacher
+from rmsprl.teachers.episodes import CurriculumWrapper
 
 
 @dataclass(eq=False)

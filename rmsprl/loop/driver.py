@@ -18,10 +18,10 @@ from pathlib import Path
 from typing import Any, ClassVar, Protocol, runtime_checkable
 
 from rmsprl.loop.callbacks import RowWriter
-from rmsprl.loop.episodes import CurriculumWrapper
 from rmsprl.loop.evaluation import Evaluator
 from rmsprl.rundir.planning import StartPlan
 from rmsprl.teachers import Teacher
+from rmsprl.teachers.episodes import CurriculumWrapper
 
 
 @dataclass

@@ -38,12 +38,12 @@ from rmsprl.loop.callbacks import (
 )
 from rmsprl.loop.curriculum import CurriculumIteration, resumed_progress
 from rmsprl.loop.driver import SeedRun
-from rmsprl.loop.episodes import CurriculumWrapper
 from rmsprl.loop.life import RunLife, check_schedule
 from rmsprl.rundir import layout
 from rmsprl.rundir.checkpoint import Checkpoint
 from rmsprl.rundir.layout import MetricsWriter, metric_columns
 from rmsprl.rundir.planning import StartPlan
+from rmsprl.teachers.episodes import CurriculumWrapper
 
 log = logging.getLogger(__name__)
 

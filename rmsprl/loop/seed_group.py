@@ -4,7 +4,7 @@ Every seed of a setting takes exactly ``n_step`` env steps per iteration, so a g
 share each call to the learner: one batched action for all seeds' observations, one batched gradient
 step for all seeds' networks (:class:`rmsprl.learners.batched_sac.SeedBatchedSAC`). Everything else
 is each seed's own, and the single run's: its teacher, its env and
-:class:`~rmsprl.loop.episodes.CurriculumWrapper`, its evaluator, its
+:class:`~rmsprl.teachers.episodes.CurriculumWrapper`, its evaluator, its
 :class:`~rmsprl.loop.curriculum.CurriculumIteration` (Algorithm 1's iteration end) and its run
 directory, written by the same :class:`~rmsprl.loop.life.RunLife` as a single run's (and the
 row writers of :mod:`rmsprl.loop.callbacks`), so that the reports read a group's runs as they
@@ -12,7 +12,7 @@ read single runs.
 
 Per lockstep step (SB3's ``collect_rollouts`` for one env): the learner acts for every seed;
 each env steps, and an episode that ends is reset at once (the final observation is what is
-stored, SB3's ``terminal_observation``; :class:`~rmsprl.envs.lockstep.LockstepEnvs` steps the
+stored, SB3's ``terminal_observation``; :class:`~rmsprl.loop.lockstep.LockstepEnvs` steps the
 two-door grid's envs as arrays); the transitions are stored; every ``n_step`` steps each
 seed's iteration ends (the evaluation, when due, runs all seeds' policies together,
 :func:`rmsprl.loop.evaluation.evaluate_together`); then the learner trains when SB3's schedule says
@@ -43,15 +43,14 @@ from stable_baselines3.common.logger import Logger, configure
 from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
-from rmsprl.envs.lockstep import LockstepEnvs
 from rmsprl.errors import ConfigError, require
 from rmsprl.loop.callbacks import IterationLog, LoggerScalars, RowWriter, run_summary, write_hparams
 from rmsprl.loop.collect import collect_step
 from rmsprl.loop.curriculum import CurriculumIteration, resumed_progress
 from rmsprl.loop.driver import SeedRun
-from rmsprl.loop.episodes import CurriculumWrapper
 from rmsprl.loop.evaluation import evaluate_together
 from rmsprl.loop.life import RunLife, check_schedule
+from rmsprl.loop.lockstep import LockstepEnvs
 from rmsprl.rundir import atomic, layout
 from rmsprl.rundir.checkpoint import (
     Checkpoint,
@@ -61,6 +60,7 @@ from rmsprl.rundir.checkpoint import (
 from rmsprl.rundir.layout import CHECKPOINT_PREFIX, MetricsWriter, metric_columns
 from rmsprl.rundir.planning import RESUME, StartPlan
 from rmsprl.teachers import Teacher
+from rmsprl.teachers.episodes import CurriculumWrapper
 
 log = logging.getLogger(__name__)
 

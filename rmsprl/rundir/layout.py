@@ -254,7 +254,7 @@ MOVED_MODULES = {
     "rmsprl.runner": "rmsprl.loop.runner",
     "rmsprl.callbacks": "rmsprl.loop.callbacks",
     "rmsprl.evaluation": "rmsprl.loop.evaluation",
-    "rmsprl.episodes": "rmsprl.loop.episodes",
+    "rmsprl.episodes": "rmsprl.teachers.episodes",
     "rmsprl.seed_group": "rmsprl.loop.seed_group",
     "rmsprl.sbx_sac": "rmsprl.learners.sbx_sac",
     "rmsprl.batched_sac": "rmsprl.learners.batched_sac",
@@ -263,16 +263,15 @@ MOVED_MODULES = {
     "rmsprl.jobs": "rmsprl.app.jobs",
     "rmsprl.seed_group_jobs": "rmsprl.app.seed_group_jobs",
     "rmsprl.build": "rmsprl.app.build",
-    "rmsprl.targets": "rmsprl.app.targets",
-    "rmsprl.config_errors": "rmsprl.app.config_errors",
     "rmsprl.cli_help": "rmsprl.app.cli_help",
     "rmsprl.hydra_callbacks": "rmsprl.app.hydra_callbacks",
     "rmsprl.play": "rmsprl.app.play",
     "rmsprl.check_mapping": "rmsprl.app.check_mapping",
     "rmsprl.tracking": "rmsprl.app.tracking",
-    "rmsprl.extras": "rmsprl.app.extras",
     "rmsprl.cores": "rmsprl.app.cores",
     "rmsprl.tuning": "rmsprl.tuning.tuner",
+    # Moved again so that no two folders import each other.
+    "rmsprl.loop.episodes": "rmsprl.teachers.episodes",
 }
 
 

@@ -1,4 +1,5 @@
-"""Teachers: who picks the training contexts (SPEC §2)."""
+"""Teachers: who picks the training contexts (SPEC §2), and what they learn from: the episodes
+the curriculum's env wrapper records (``episodes``)."""
 
 from rmsprl.teachers.alp_gmm import ALPGMMTeacher
 from rmsprl.teachers.base import Teacher

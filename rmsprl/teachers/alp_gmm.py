@@ -26,8 +26,8 @@ from threadpoolctl import threadpool_limits
 
 from rmsprl.distributions import GaussianContextDistribution
 from rmsprl.errors import require
-from rmsprl.loop.episodes import Episode
 from rmsprl.teachers.base import Teacher
+from rmsprl.teachers.episodes import Episode
 from rmsprl.teachers.goal_gan import recent_context_metrics
 
 log = logging.getLogger(__name__)

@@ -11,8 +11,8 @@ import numpy as np
 
 from rmsprl.distributions import GaussianContextDistribution
 from rmsprl.errors import ConfigError
-from rmsprl.loop.episodes import Episode
 from rmsprl.reward_machines import ContextMapping
+from rmsprl.teachers.episodes import Episode
 
 
 class Teacher(ABC):

@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 
 from rmsprl.distributions import GaussianContextDistribution
-from rmsprl.loop.episodes import Episode
 from rmsprl.teachers.base import Teacher, distribution_metrics
+from rmsprl.teachers.episodes import Episode
 
 
 class DefaultTeacher(Teacher):

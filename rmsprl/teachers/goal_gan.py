@@ -32,8 +32,8 @@ from torch import nn
 
 from rmsprl.distributions import GaussianContextDistribution
 from rmsprl.errors import require
-from rmsprl.loop.episodes import Episode
 from rmsprl.teachers.base import Teacher
+from rmsprl.teachers.episodes import Episode
 
 log = logging.getLogger(__name__)
 

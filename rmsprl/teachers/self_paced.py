@@ -43,9 +43,9 @@ from rmsprl.distributions import (
     marginal,
 )
 from rmsprl.errors import ConfigError, require
-from rmsprl.loop.episodes import Episode, EpisodeBatch, episode_from_state, episode_state
 from rmsprl.reward_machines import ContextMapping
 from rmsprl.teachers.base import Teacher, distribution_metrics
+from rmsprl.teachers.episodes import Episode, EpisodeBatch, episode_from_state, episode_state
 
 log = logging.getLogger(__name__)
 

@@ -70,8 +70,8 @@ from rmsprl.learners import xla
 
 xla.one_thread(__name__)  # before JAX is imported
 
-from rmsprl.app.extras import install_hint  # noqa: E402
 from rmsprl.errors import ConfigError  # noqa: E402
+from rmsprl.extras import install_hint  # noqa: E402
 
 try:
     import flax.linen  # noqa: F401

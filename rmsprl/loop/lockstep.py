@@ -1,13 +1,14 @@
 """A seed group's training envs, one per seed, stepped in lockstep with their episodes reset.
 
-Each seed's env is its :class:`~rmsprl.loop.episodes.CurriculumWrapper` around the env chain
+Each seed's env is its :class:`~rmsprl.teachers.episodes.CurriculumWrapper` around the env chain
 ``gymnasium.make`` built, with its own teacher. :class:`LockstepEnvs` steps them all: where
 the chains have a vectorised batch (:func:`rmsprl.envs.batch.vectorised_batch`, the two-door
 grid's) the batch takes the step and each wrapper accounts for it
-(:meth:`~rmsprl.loop.episodes.CurriculumWrapper.record`, then
-:meth:`~rmsprl.loop.episodes.CurriculumWrapper.next_context` for an episode that ended); otherwise
-each wrapper steps its env. Either way a seed's transitions, episodes and teacher calls are
-those of its wrapper stepped alone (``tests/test_seed_group.py`` compares whole runs).
+(:meth:`~rmsprl.teachers.episodes.CurriculumWrapper.record`, then
+:meth:`~rmsprl.teachers.episodes.CurriculumWrapper.next_context` for an episode that
+ended); otherwise each wrapper steps its env. Either way a seed's transitions, episodes and
+teacher calls are those of its wrapper stepped alone (``tests/test_seed_group.py`` compares
+whole runs).
 
 The Python env chains are what checkpoints pickle: :meth:`LockstepEnvs.sync` writes the
 batch's state into them, and a batch reads it back from them when it is made.
@@ -20,7 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from rmsprl.envs.batch import env_chain, vectorised_batch
-from rmsprl.loop.episodes import CurriculumWrapper
+from rmsprl.teachers.episodes import CurriculumWrapper
 
 
 class LockstepEnvs:

@@ -19,7 +19,7 @@ EXTRA_OF_MODULE: dict[str, tuple[str, tuple[str, ...]]] = {
 }
 
 
-PACKAGE_DIR = Path(__file__).resolve().parents[1]
+PACKAGE_DIR = Path(__file__).resolve().parent
 
 
 def install_hint(extra: str, package_dir: Path = PACKAGE_DIR) -> str:
