@@ -141,7 +141,7 @@ class CurriculumRunner:
         self.curriculum.start_clock()
         checkpoints = CheckpointAtRolloutStart(self.checkpoint, self.iterations)
         with (
-            self._write_errors(),
+            self.life.write_errors(),
             contextlib.closing(self.life.metrics(self.columns, self.curriculum.rows)) as metrics,
             logging_redirect_tqdm(),
             tqdm(
@@ -202,9 +202,6 @@ class CurriculumRunner:
             "wall_s": self.curriculum.wall_s,
         }
         return self.life.checkpoint(self.curriculum.iteration, self.learner, state, keep)
-
-    def _write_errors(self, path: Path | None = None) -> contextlib.AbstractContextManager:
-        return self.life.write_errors(path)
 
     def restore(self, checkpoint: Checkpoint) -> None:
         """Continue from ``checkpoint``: learner, replay buffer, env, teacher and generators."""
