@@ -23,6 +23,7 @@ from rmsprl.envs.two_door import (
     TWO_DOOR_MAPPING,
     TwoDoorEnv,
     door_column,
+    door_columns,
     make_two_door,
 )
 from rmsprl.errors import ConfigError
@@ -269,6 +270,15 @@ def test_door_columns() -> None:
     assert door_column(3.0) == 35
     assert door_column(-3.5) == 3  # exactly 2.5: halves round up, not to even
     assert door_column(-2.5) == 8
+
+
+def test_door_columns_of_many_positions_are_each_positions_column() -> None:
+    # every half-way point between columns (where rounding decides) and its float neighbours,
+    # and random positions
+    halves = -4.0 + (np.arange(41) + 0.5) * 0.2
+    around = np.concatenate([np.nextafter(halves, -np.inf), halves, np.nextafter(halves, np.inf)])
+    positions = np.concatenate([around, np.random.default_rng(0).uniform(-4, 4, 1000), [-4, 4]])
+    assert door_columns(positions).tolist() == [door_column(p) for p in positions]
 
 
 def test_labels_follow_the_geometry() -> None:

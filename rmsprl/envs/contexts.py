@@ -19,20 +19,22 @@ def context_from_options(
     if options is None or options.get("context") is None:
         return rng.uniform(low, high)
     raw = options["context"]
-    bounds = " × ".join(f"[{a:g}, {b:g}]" for a, b in zip(low, high, strict=True))
-    allowed = f"allowed: shape ({low.size},), finite, in {bounds}"
     try:
         context = np.array(raw, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError(f"options['context']: got {raw!r}; {allowed}") from None
-    if (
-        context.shape != low.shape
-        or not np.all(np.isfinite(context))
-        or np.any(context < low)
-        or np.any(context > high)
+        raise ValueError(f"options['context']: got {raw!r}; {_allowed(low, high)}") from None
+    if context.shape != low.shape or not (
+        np.isfinite(context).all() and (context >= low).all() and (context <= high).all()
     ):
         raise ValueError(
             f"options['context']: got {np.array2string(context, separator=', ')} "
-            f"of shape {context.shape}; {allowed}"
+            f"of shape {context.shape}; {_allowed(low, high)}"
         )
     return context
+
+
+def _allowed(low: np.ndarray, high: np.ndarray) -> str:
+    """What ``options['context']`` may be, for an error's message (made only for one: every
+    reset checks its context)."""
+    bounds = " × ".join(f"[{a:g}, {b:g}]" for a, b in zip(low, high, strict=True))
+    return f"allowed: shape ({low.size},), finite, in {bounds}"

@@ -105,6 +105,12 @@ def door_column(position: float) -> int:
     return math.floor((position - CONTEXT_LOW) / span * GRID_SIZE + 0.5)
 
 
+def door_columns(positions: np.ndarray) -> np.ndarray:
+    """:func:`door_column` of each of ``positions`` (float64), in the same arithmetic."""
+    span = CONTEXT_HIGH - CONTEXT_LOW
+    return np.floor((positions - CONTEXT_LOW) / span * GRID_SIZE + 0.5).astype(np.intp)
+
+
 def in_opening(x: int, centre: int) -> bool:
     """Whether column ``x`` of a door row lies in the door centred at ``centre``."""
     return abs(x - centre) <= DOOR_HALF_WIDTH

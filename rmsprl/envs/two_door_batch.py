@@ -35,7 +35,7 @@ from rmsprl.envs.two_door import (
     ActionMap,
     TwoDoorLayout,
     action_values,
-    door_column,
+    door_columns,
 )
 from rmsprl.reward_machines import RewardMachine
 
@@ -140,7 +140,7 @@ class TwoDoorBatch:
         for k, (row, through, wall) in enumerate(
             ((FIRST_DOOR_ROW, _DOOR1, _WALL), (SECOND_DOOR_ROW, _DOOR2, _WALL))
         ):
-            doors = np.array([door_column(c[k]) for c in contexts])
+            doors = door_columns(contexts[:, k])
             opening = np.abs(columns[None, :] - doors[:, None]) <= DOOR_HALF_WIDTH
             labels[:, columns * GRID_SIZE + row] = np.where(opening, through, wall)
         self._labels[indices] = labels

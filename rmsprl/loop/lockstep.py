@@ -45,10 +45,14 @@ class LockstepEnvs:
         n = len(self.wrappers)
         step = self._batch.step(actions, np.ones(n, dtype=bool))
         ended = step.terminated | step.truncated
-        for k, wrapper in enumerate(self.wrappers):
-            q, q_next = step.rm_transitions[k]
-            wrapper.record(float(step.rewards[k]), (int(q), int(q_next)), bool(ended[k]),
-                           bool(step.success[k]))  # fmt: skip
+        # As Python scalars, once: indexing the arrays entry by entry costs more than the
+        # accounting itself.
+        records = zip(step.rewards.tolist(), map(tuple, step.rm_transitions.tolist()),
+                      ended.tolist(), step.success.tolist(), strict=True)  # fmt: skip
+        for wrapper, (reward, transition, done, success) in zip(
+            self.wrappers, records, strict=True
+        ):
+            wrapper.record(reward, transition, done, success)
         self.obs = step.obs.copy()
         if ended.any():
             indices = np.flatnonzero(ended)
