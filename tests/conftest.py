@@ -33,6 +33,17 @@ torch.set_num_threads(1)
 schema.register_configs()
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _sb3_logs_in_basetemp(tmp_path_factory):
+    """SB3 gives a learner made without a logger a folder of its own, by default a new
+    ``SB3-<date>`` in /tmp that nothing deletes; the tests' (and the subprocesses they start)
+    go under pytest's basetemp instead."""
+    mp = pytest.MonkeyPatch()
+    mp.setenv("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3_logs")))
+    yield
+    mp.undo()
+
+
 def compose_overrides(*overrides: str) -> DictConfig:
     """The app's config composed with ``overrides``, as ``python -m rmsprl`` would."""
     return schema.compose_config(overrides)

@@ -43,9 +43,25 @@ from rmsprl.rundir import layout
 from rmsprl.rundir.checkpoint import Checkpoint
 from rmsprl.rundir.layout import MetricsWriter, metric_columns
 from rmsprl.rundir.planning import StartPlan
+from rmsprl.rundir.replay_buffer import load_replay_buffer, save_replay_buffer
 from rmsprl.teachers.episodes import CurriculumWrapper
 
 log = logging.getLogger(__name__)
+
+
+class _LearnerFiles:
+    """An SB3 learner's two checkpoint files, for
+    :func:`rmsprl.rundir.checkpoint.write_checkpoint`: the model without its replay buffer, and
+    the buffer's filled rows (:mod:`rmsprl.rundir.replay_buffer`)."""
+
+    def __init__(self, learner: BaseAlgorithm) -> None:
+        self.learner = learner
+
+    def save(self, path: Path) -> None:
+        self.learner.save(path, exclude=["replay_buffer"])
+
+    def save_replay_buffer(self, path: Path) -> None:
+        save_replay_buffer(self.learner.replay_buffer, path)
 
 
 class CurriculumRunner:
@@ -201,7 +217,8 @@ class CurriculumRunner:
             "rows": self.curriculum.rows,
             "wall_s": self.curriculum.wall_s,
         }
-        return self.life.checkpoint(self.curriculum.iteration, self.learner, state, keep)
+        files = _LearnerFiles(self.learner)
+        return self.life.checkpoint(self.curriculum.iteration, files, state, keep)
 
     def restore(self, checkpoint: Checkpoint) -> None:
         """Continue from ``checkpoint``: learner, replay buffer, env, teacher and generators."""
@@ -214,7 +231,7 @@ class CurriculumRunner:
         learner = type(self.learner).load(
             checkpoint.learner_path, env=vec_env, device=self.learner.device, force_reset=False
         )
-        learner.load_replay_buffer(checkpoint.replay_buffer_path)
+        learner.replay_buffer = load_replay_buffer(checkpoint.replay_buffer_path, learner.device)
         self.teacher.load_state_dict(state["teacher"])
         torch.set_rng_state(state["torch_rng"])
         np.random.set_state(state["numpy_rng"])  # noqa: NPY002
