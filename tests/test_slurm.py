@@ -38,13 +38,14 @@ SHORT = [*SETTING, "runner.iterations=2", "runner.eval_every=1"]
 # first rows of one uninterrupted run of LONG iterations (a run's rows do not depend on how
 # many iterations follow, tests/test_resume.py). LONG iterations take about 150 s here (0.35 s
 # each), more than one 2-minute allocation can hold.
-LONG, MEDIUM = 400, 30
-# The cancelled run. scancel's SIGTERM is logged and ignored by submitit's handler, and Slurm
-# kills the job KillWait (10 s, cluster/slurm.conf.in) later: a run with less than that left
-# can finish in the meantime, and the sweep succeeds (a run of MEDIUM did once, in CI: here a run
-# cancelled at iteration 3 went on to iteration 25 before it was killed). CANCELLED iterations
-# take about 50 s here, several times KillWait.
-CANCELLED = 150
+LONG = 400
+# The cancelled and the requeued run. scancel's and scontrol requeue's SIGTERM is logged and
+# ignored by submitit's handler, and Slurm kills the job KillWait (10 s, cluster/slurm.conf.in)
+# later: a run with less than that left can finish in the meantime, and the sweep succeeds
+# without the interruption it tests (a run of 30 iterations did so in CI, cancelled once and
+# requeued once: here a run cancelled at iteration 3 went on to iteration 25 before it was
+# killed). INTERRUPTED iterations take about 50 s here, several times KillWait.
+INTERRUPTED = 150
 EVERY = ["runner.eval_every=10"]
 SLURM = ["hydra/launcher=slurm", "hydra.launcher.timeout_min=10", "hydra.launcher.mem_gb=1"]
 
@@ -183,7 +184,8 @@ def test_a_seed_group_is_one_slurm_job(tmp_path):
 
 def test_a_requeued_job_resumes_from_its_checkpoint_to_the_uninterrupted_rows(tmp_path, reference):
     sweep_dir = tmp_path / "sweep"
-    proc = start_sweep(sweep_dir, *SETTING, *EVERY, "seed=1", f"runner.iterations={MEDIUM}", *SLURM)
+    overrides = [*SETTING, *EVERY, "seed=1", f"runner.iterations={INTERRUPTED}", *SLURM]
+    proc = start_sweep(sweep_dir, *overrides)
     wait_for("a checkpoint", checkpointed(sweep_dir, 3))
     [job] = slurm_jobs(sweep_dir)
     slurm("scontrol", "requeue", job)
@@ -191,7 +193,7 @@ def test_a_requeued_job_resumes_from_its_checkpoint_to_the_uninterrupted_rows(tm
     assert proc.returncode == 0, out[-3000:]
     [run] = job_dirs(sweep_dir).values()
     assert "resuming from" in (run / "rmsprl.log").read_text()
-    assert metrics_rows(run) == reference[:MEDIUM]
+    assert metrics_rows(run) == reference[:INTERRUPTED]
     assert "REQUEUED" in states(job, duplicates=True)
     assert accounted([job], "COMPLETED")[job][-1] == "COMPLETED"
 
@@ -229,7 +231,7 @@ def test_a_cancelled_job_is_reported_incomplete_and_a_rerun_finishes_it(
     tmp_path, reference, capsys
 ):
     sweep_dir = tmp_path / "sweep"
-    overrides = [*SETTING, *EVERY, "seed=1", f"runner.iterations={CANCELLED}", *SLURM]
+    overrides = [*SETTING, *EVERY, "seed=1", f"runner.iterations={INTERRUPTED}", *SLURM]
     proc = start_sweep(sweep_dir, *overrides)
     wait_for("a checkpoint", checkpointed(sweep_dir, 3))
     [job] = slurm_jobs(sweep_dir)
@@ -245,7 +247,7 @@ def test_a_cancelled_job_is_reported_incomplete_and_a_rerun_finishes_it(
     assert again.returncode == 0, again.stderr[-3000:]
     [run] = job_dirs(sweep_dir).values()
     assert "resuming from" in (run / "rmsprl.log").read_text()
-    assert metrics_rows(run) == reference[:CANCELLED]
+    assert metrics_rows(run) == reference[:INTERRUPTED]
     assert report([str(sweep_dir)]) == 0
     assert "1 jobs, 1 finished, 0 failed, 0 incomplete" in capsys.readouterr().out
 
