@@ -41,6 +41,11 @@ def filled(n: int, optimize_memory_usage: bool = False) -> ReplayBuffer:
     return buffer
 
 
+def bytes_per_row(buffer: ReplayBuffer) -> int:
+    """One slot's bytes over all of the buffer's arrays."""
+    return sum(v[0].nbytes for v in vars(buffer).values() if isinstance(v, np.ndarray) and v.ndim)
+
+
 def assert_same_buffer(a: ReplayBuffer, b: ReplayBuffer) -> None:
     assert (a.pos, a.full, a.buffer_size) == (b.pos, b.full, b.buffer_size)
     for name, value in vars(a).items():
@@ -71,9 +76,7 @@ def test_the_buffer_comes_back_array_for_array(tmp_path, n, optimize_memory_usag
 def test_the_file_holds_the_filled_rows_only(tmp_path):
     path = tmp_path / "replay_buffer.pkl"
     buffer = filled(500)
-    row_bytes = sum(
-        v[0].nbytes for v in vars(buffer).values() if isinstance(v, np.ndarray) and v.ndim
-    )
+    row_bytes = bytes_per_row(buffer)
     save_replay_buffer(buffer, path)
     assert filled_rows(buffer) == 501
     assert path.stat().st_size < 501 * row_bytes + 4096
@@ -106,9 +109,7 @@ def test_a_runs_checkpoint_is_as_large_as_what_its_buffer_holds(compose_config, 
     checkpoint = read_checkpoint(latest_checkpoint(tmp_path))
     buffer = runner.learner.replay_buffer
     assert buffer.buffer_size == 150_000
-    row_bytes = sum(
-        v[0].nbytes for v in vars(buffer).values() if isinstance(v, np.ndarray) and v.ndim
-    )
+    row_bytes = bytes_per_row(buffer)
     size = checkpoint.replay_buffer_path.stat().st_size
     assert size < (3 * 203 + 1) * row_bytes + 4096
     assert_same_buffer(load_replay_buffer(checkpoint.replay_buffer_path, "cpu"), buffer)

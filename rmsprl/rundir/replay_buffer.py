@@ -1,7 +1,7 @@
 """A checkpoint's ``replay_buffer.pkl``: an SB3 replay buffer without its empty rows.
 
 SB3's ``save_replay_buffer`` pickles the buffer whole, and a buffer's arrays are allocated at
-its capacity when it is made: a MuJoCo case's 1 M-transition buffer is a ≈ 220 MB file from the
+its capacity when it is made: HalfCheetah's 500 000-transition buffer is a 186 MB file from the
 first checkpoint on, although every row past ``pos`` is still the zeros it was made with and no
 sample reads it. Here only the rows written so far are pickled, and loading puts the zeros back,
 so the restored buffer equals the saved one array for array (a resumed run stays exact) and a
@@ -46,7 +46,7 @@ def _row_arrays(buffer: ReplayBuffer) -> dict[str, np.ndarray | dict[str, np.nda
 
 def _cut(value: np.ndarray | dict[str, np.ndarray], rows: int) -> Any:
     if isinstance(value, dict):
-        return {key: array[:rows] for key, array in value.items()}
+        return {key: _cut(array, rows) for key, array in value.items()}
     return value[:rows]
 
 
